@@ -1,0 +1,35 @@
+"""Run an rclpy node as an executable: clean start, clean SIGINT exit, no traceback."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+
+def spin_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None) -> int:
+    """rclpy.init, build the node, spin until SIGINT/shutdown, then tear down. Returns 0.
+
+    A node may define ``shutdown()`` to put its actuators in the safe state; it runs before the
+    node is destroyed, also on Ctrl-C. A ValueError while building the node (bad parameters) is
+    printed as one line and gives exit code 2.
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=list(argv) if argv is not None else sys.argv)
+    try:
+        node = make_node()
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        getattr(node, "shutdown", lambda: None)()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

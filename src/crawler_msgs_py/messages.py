@@ -1,0 +1,476 @@
+"""Typed dataclasses of the contract and their conversion to/from common_interfaces messages.
+
+``from_msg`` never trusts its input: wrong lengths, unknown or duplicate names, missing joints
+and non-finite numbers raise :class:`MalformedMessageError` with a text that names the field.
+Units are SI throughout (rad, rad/s, Nm, m, m/s, N).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import ClassVar
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, Twist
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from crawler_msgs_py.errors import MalformedMessageError
+from crawler_msgs_py.names import (
+    ALL_JOINTS,
+    MODULE_ACTUATORS,
+    MODULES,
+    SEA_JOINTS,
+    SEA_MOTORS,
+    Frames,
+)
+
+
+def stamp_to_s(stamp: Time) -> float:
+    """builtin_interfaces/Time -> seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def s_to_stamp(t_s: float) -> Time:
+    """Seconds -> builtin_interfaces/Time. Raises MalformedMessageError if t < 0 or not finite."""
+    if not math.isfinite(t_s) or t_s < 0.0:
+        raise MalformedMessageError(f"stamp: expected a finite time >= 0 s, got {t_s!r}")
+    sec = int(t_s)
+    nanosec = round((t_s - sec) * 1e9)
+    if nanosec >= 1_000_000_000:
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def _finite_array(what: str, values: Iterable[float], size: int | None = None) -> np.ndarray:
+    arr = np.asarray(list(values), dtype=float)
+    if size is not None and arr.shape != (size,):
+        raise MalformedMessageError(f"{what}: expected {size} values, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        bad = [i for i, v in enumerate(arr) if not math.isfinite(v)]
+        raise MalformedMessageError(f"{what}: non-finite value(s) at index {bad}")
+    return arr
+
+
+def _order(msg_names: Sequence[str], expected: Sequence[str], what: str) -> list[int]:
+    """Index into the message's arrays for each expected name (any order, exactly those names)."""
+    names = list(msg_names)
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise MalformedMessageError(f"{what}.name: duplicate joint name(s) {dup}")
+    unknown = sorted(set(names) - set(expected))
+    if unknown:
+        raise MalformedMessageError(
+            f"{what}.name: unknown joint name(s) {unknown}; valid: {list(expected)}"
+        )
+    missing = [n for n in expected if n not in names]
+    if missing:
+        raise MalformedMessageError(f"{what}.name: missing joint(s) {missing}")
+    return [names.index(n) for n in expected]
+
+
+def _field(msg: JointState, attr: str, order: list[int], what: str, required: bool) -> np.ndarray:
+    values = list(getattr(msg, attr))
+    if not values and not required:
+        return np.zeros(len(order))
+    if len(values) != len(msg.name):
+        raise MalformedMessageError(
+            f"{what}.{attr}: expected {len(msg.name)} values (one per name), got {len(values)}"
+        )
+    return _finite_array(f"{what}.{attr}", (values[i] for i in order))
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """Every measured joint, in :data:`ALL_JOINTS` order (rad, rad/s, Nm).
+
+    SEA joints j2/j3 carry the spring torque estimate as effort; SEA motors report the
+    gearbox-output angle.
+    """
+
+    stamp_s: float
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+    NAMES: ClassVar[tuple[str, ...]] = ALL_JOINTS
+
+    def __post_init__(self) -> None:
+        n = len(self.NAMES)
+        for attr in ("position", "velocity", "effort"):
+            object.__setattr__(
+                self, attr, _finite_array(f"RobotState.{attr}", getattr(self, attr), n)
+            )
+
+    @classmethod
+    def zeros(cls, stamp_s: float = 0.0) -> RobotState:
+        n = len(cls.NAMES)
+        return cls(stamp_s, np.zeros(n), np.zeros(n), np.zeros(n))
+
+    def index(self, name: str) -> int:
+        """Position of ``name`` in the arrays. Raises KeyError for an unknown joint."""
+        try:
+            return self.NAMES.index(name)
+        except ValueError:
+            raise KeyError(f"unknown joint {name!r}") from None
+
+    def select(self, names: Sequence[str], attr: str = "position") -> np.ndarray:
+        """The values of ``attr`` ('position'|'velocity'|'effort') for ``names``, in that order."""
+        arr = getattr(self, attr)
+        return np.array([arr[self.index(n)] for n in names])
+
+    def to_msg(self) -> JointState:
+        msg = JointState()
+        msg.header.stamp = s_to_stamp(self.stamp_s)
+        msg.name = list(self.NAMES)
+        msg.position = self.position.tolist()
+        msg.velocity = self.velocity.tolist()
+        msg.effort = self.effort.tolist()
+        return msg
+
+    @classmethod
+    def from_msg(cls, msg: JointState) -> RobotState:
+        what = "joint_states"
+        order = _order(msg.name, cls.NAMES, what)
+        return cls(
+            stamp_to_s(msg.header.stamp),
+            _field(msg, "position", order, what, required=True),
+            _field(msg, "velocity", order, what, required=True),
+            _field(msg, "effort", order, what, required=True),
+        )
+
+
+@dataclass(frozen=True)
+class _JointCommand:
+    """A command for a fixed set of actuators, carried as a JointState (ros2_control style).
+
+    ``velocity`` is a setpoint (rad/s), ``effort`` a torque (Nm); subclasses say which of the two
+    a message must carry (the other may be sent empty, meaning zero).
+    """
+
+    velocity: np.ndarray = field(default=None)  # type: ignore[assignment]
+    effort: np.ndarray = field(default=None)  # type: ignore[assignment]
+    NAMES: ClassVar[tuple[str, ...]] = ()
+    REQUIRED: ClassVar[tuple[str, ...]] = ()
+    TOPIC_LABEL: ClassVar[str] = "command"
+
+    def __post_init__(self) -> None:
+        n = len(self.NAMES)
+        for attr in ("velocity", "effort"):
+            value = getattr(self, attr)
+            arr = (
+                np.zeros(n)
+                if value is None
+                else _finite_array(f"{self.TOPIC_LABEL}.{attr}", value, n)
+            )
+            object.__setattr__(self, attr, arr)
+
+    @classmethod
+    def zero(cls):
+        return cls()
+
+    def to_msg(self, stamp_s: float = 0.0) -> JointState:
+        msg = JointState()
+        msg.header.stamp = s_to_stamp(stamp_s)
+        msg.name = list(self.NAMES)
+        msg.velocity = self.velocity.tolist()
+        msg.effort = self.effort.tolist()
+        return msg
+
+    @classmethod
+    def from_msg(cls, msg: JointState):
+        order = _order(msg.name, cls.NAMES, cls.TOPIC_LABEL)
+        if msg.position:
+            raise MalformedMessageError(
+                f"{cls.TOPIC_LABEL}.position: must be empty (not a position command)"
+            )
+        return cls(
+            velocity=_field(msg, "velocity", order, cls.TOPIC_LABEL, "velocity" in cls.REQUIRED),
+            effort=_field(msg, "effort", order, cls.TOPIC_LABEL, "effort" in cls.REQUIRED),
+        )
+
+
+@dataclass(frozen=True)
+class ModuleCommand(_JointCommand):
+    """Per-module actuator command over :data:`MODULE_ACTUATORS`.
+
+    velocity: sprocket speed of each chain drive and roll speed of each module (rad/s), required;
+    effort: torque feed-forward added by the board's velocity loop (Nm), optional.
+    """
+
+    NAMES: ClassVar[tuple[str, ...]] = MODULE_ACTUATORS
+    REQUIRED: ClassVar[tuple[str, ...]] = ("velocity",)
+    TOPIC_LABEL: ClassVar[str] = "module_commands"
+
+
+@dataclass(frozen=True)
+class SeaCommand(_JointCommand):
+    """SEA motor command over :data:`SEA_MOTORS`: effort = gearbox-output torque, Nm."""
+
+    NAMES: ClassVar[tuple[str, ...]] = SEA_MOTORS
+    REQUIRED: ClassVar[tuple[str, ...]] = ("effort",)
+    TOPIC_LABEL: ClassVar[str] = "sea_commands"
+
+
+@dataclass(frozen=True)
+class SeaSetpoint(_JointCommand):
+    """Desired SEA joint torque over :data:`SEA_JOINTS`: effort, Nm (+ opens the zig-zag)."""
+
+    NAMES: ClassVar[tuple[str, ...]] = SEA_JOINTS
+    REQUIRED: ClassVar[tuple[str, ...]] = ("effort",)
+    TOPIC_LABEL: ClassVar[str] = "sea_setpoints"
+
+
+@dataclass(frozen=True)
+class RobotCommand:
+    """Everything a backend actuates in one cycle; :meth:`zero` is the safe state."""
+
+    module: ModuleCommand = field(default_factory=ModuleCommand)
+    sea: SeaCommand = field(default_factory=SeaCommand)
+
+    @classmethod
+    def zero(cls) -> RobotCommand:
+        return cls()
+
+
+@dataclass(frozen=True)
+class BodyCommand:
+    """Whole-robot motion: crawl speed along the pipe (m/s, + = toward module 1) and roll rate
+    about the pipe axis (rad/s). Carried as geometry_msgs/Twist ``linear.x`` / ``angular.x``;
+    the other Twist fields must be zero."""
+
+    crawl_speed_mps: float = 0.0
+    roll_rate_radps: float = 0.0
+
+    def __post_init__(self) -> None:
+        _finite_array("cmd_body", (self.crawl_speed_mps, self.roll_rate_radps))
+
+    def to_msg(self) -> Twist:
+        msg = Twist()
+        msg.linear.x = float(self.crawl_speed_mps)
+        msg.angular.x = float(self.roll_rate_radps)
+        return msg
+
+    @classmethod
+    def from_msg(cls, msg: Twist) -> BodyCommand:
+        values = (
+            msg.linear.x,
+            msg.angular.x,
+            msg.linear.y,
+            msg.linear.z,
+            msg.angular.y,
+            msg.angular.z,
+        )
+        _finite_array("cmd_body", values)
+        if any(values[2:]):
+            raise MalformedMessageError(
+                "cmd_body: only linear.x (crawl m/s) and angular.x (roll rad/s) may be non-zero"
+            )
+        return cls(msg.linear.x, msg.angular.x)
+
+
+@dataclass(frozen=True)
+class ImuState:
+    """Body orientation (quaternion x, y, z, w in ``world``), angular velocity (rad/s) and
+    linear acceleration (m/s²) of ``imu_link``."""
+
+    stamp_s: float
+    orientation: np.ndarray
+    angular_velocity: np.ndarray
+    linear_acceleration: np.ndarray
+
+    def __post_init__(self) -> None:
+        q = _finite_array("imu.orientation", self.orientation, 4)
+        if abs(np.linalg.norm(q) - 1.0) > 1e-3:
+            norm = np.linalg.norm(q)
+            raise MalformedMessageError(f"imu.orientation: quaternion norm {norm:.4f} != 1")
+        object.__setattr__(self, "orientation", q)
+        object.__setattr__(
+            self,
+            "angular_velocity",
+            _finite_array("imu.angular_velocity", self.angular_velocity, 3),
+        )
+        object.__setattr__(
+            self,
+            "linear_acceleration",
+            _finite_array("imu.linear_acceleration", self.linear_acceleration, 3),
+        )
+
+    def to_msg(self) -> Imu:
+        msg = Imu()
+        msg.header.stamp = s_to_stamp(self.stamp_s)
+        msg.header.frame_id = Frames.IMU
+        o, w, a = self.orientation, self.angular_velocity, self.linear_acceleration
+        msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = map(float, o)
+        msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = map(float, w)
+        msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = map(
+            float, a
+        )
+        return msg
+
+    @classmethod
+    def from_msg(cls, msg: Imu) -> ImuState:
+        o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+        return cls(
+            stamp_to_s(msg.header.stamp),
+            np.array([o.x, o.y, o.z, o.w]),
+            np.array([w.x, w.y, w.z]),
+            np.array([a.x, a.y, a.z]),
+        )
+
+
+def roll_about_axis(orientation_xyzw: Sequence[float], axis: Sequence[float]) -> float:
+    """Roll of ``base_link`` about a pipe axis (unit vector in ``world``), rad in (-π, π].
+
+    Zero when the body's z axis lies in the plane spanned by the pipe axis and world z (or world
+    x for a vertical pipe); positive counter-clockwise about ``axis``.
+    """
+    x, y, z, w = orientation_xyzw
+    rot = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    up = np.array([0.0, 0.0, 1.0]) if abs(a[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    ref = up - a * (up @ a)
+    ref /= np.linalg.norm(ref)
+    body_z = rot[:, 2] - a * (rot[:, 2] @ a)
+    return math.atan2(float(np.cross(ref, body_z) @ a), float(ref @ body_z))
+
+
+@dataclass(frozen=True)
+class GroundTruthPose:
+    """True pose of ``base_link`` in ``world`` (sim only): position (m), quaternion x, y, z, w."""
+
+    stamp_s: float
+    position: np.ndarray
+    orientation: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "position", _finite_array("ground_truth/pose.position", self.position, 3)
+        )
+        object.__setattr__(
+            self, "orientation", _finite_array("ground_truth/pose.orientation", self.orientation, 4)
+        )
+
+    def to_msg(self) -> PoseStamped:
+        msg = PoseStamped()
+        msg.header.stamp = s_to_stamp(self.stamp_s)
+        msg.header.frame_id = Frames.WORLD
+        p, q = msg.pose.position, msg.pose.orientation
+        p.x, p.y, p.z = map(float, self.position)
+        q.x, q.y, q.z, q.w = map(float, self.orientation)
+        return msg
+
+    @classmethod
+    def from_msg(cls, msg: PoseStamped) -> GroundTruthPose:
+        p, q = msg.pose.position, msg.pose.orientation
+        return cls(
+            stamp_to_s(msg.header.stamp), np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w])
+        )
+
+
+@dataclass(frozen=True)
+class ContactTruth:
+    """Per-module wall contact (sim only), each in module order m1..m3.
+
+    axial_position_m: displacement of base_link along the pipe axis since start (m, + forward);
+    normal_force_n: total wall normal force on the module (N, ≥ 0);
+    traction_force_n: axial force the crawler exerts on the wall's reaction (N, + = forward);
+    slip_velocity_mps: track speed minus ground speed along the axis (m/s).
+    """
+
+    axial_position_m: float
+    normal_force_n: np.ndarray
+    traction_force_n: np.ndarray
+    slip_velocity_mps: np.ndarray
+    FIELDS: ClassVar[tuple[str, ...]] = ("normal_force_n", "traction_force_n", "slip_velocity_mps")
+
+    def __post_init__(self) -> None:
+        _finite_array("ground_truth/contacts.axial_position_m", (self.axial_position_m,))
+        for f in self.FIELDS:
+            object.__setattr__(
+                self, f, _finite_array(f"ground_truth/contacts.{f}", getattr(self, f), len(MODULES))
+            )
+
+    def to_msg(self) -> Float64MultiArray:
+        """Layout: data[0] = axial_position_m, then a module × field block (row-major)."""
+        msg = Float64MultiArray()
+        n, k = len(MODULES), len(self.FIELDS)
+        msg.layout.data_offset = 1
+        msg.layout.dim = [
+            MultiArrayDimension(label="module", size=n, stride=n * k),
+            MultiArrayDimension(label=",".join(self.FIELDS), size=k, stride=k),
+        ]
+        block = np.column_stack([getattr(self, f) for f in self.FIELDS])
+        msg.data = [float(self.axial_position_m), *block.ravel().tolist()]
+        return msg
+
+    @classmethod
+    def from_msg(cls, msg: Float64MultiArray) -> ContactTruth:
+        n, k = len(MODULES), len(cls.FIELDS)
+        if len(msg.data) != 1 + n * k:
+            raise MalformedMessageError(
+                f"ground_truth/contacts.data: expected {1 + n * k} values, got {len(msg.data)}"
+            )
+        data = _finite_array("ground_truth/contacts.data", msg.data)
+        block = data[1:].reshape(n, k)
+        return cls(float(data[0]), *(block[:, i] for i in range(k)))
+
+
+class Level(IntEnum):
+    """diagnostic_msgs/DiagnosticStatus levels."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+    STALE = 3
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One component's health, e.g. ``omnicrawler/sim_bridge: watchdog``."""
+
+    name: str
+    level: Level
+    message: str
+    values: dict[str, str] = field(default_factory=dict)
+    hardware_id: str = ""
+
+    def to_msg(self) -> DiagnosticStatus:
+        return DiagnosticStatus(
+            level=bytes([int(self.level)]),
+            name=self.name,
+            message=self.message,
+            hardware_id=self.hardware_id,
+            values=[KeyValue(key=k, value=str(v)) for k, v in self.values.items()],
+        )
+
+    @classmethod
+    def from_msg(cls, msg: DiagnosticStatus) -> Diagnostic:
+        raw = msg.level[0] if isinstance(msg.level, bytes | bytearray) else int(msg.level)
+        try:
+            level = Level(raw)
+        except ValueError:
+            raise MalformedMessageError(
+                f"diagnostics.level: {raw} is not one of {[int(v) for v in Level]}"
+            ) from None
+        return cls(
+            msg.name, level, msg.message, {kv.key: kv.value for kv in msg.values}, msg.hardware_id
+        )
+
+
+def diagnostic_array(stamp_s: float, entries: Iterable[Diagnostic]) -> DiagnosticArray:
+    """Pack diagnostics for ``/diagnostics``."""
+    msg = DiagnosticArray()
+    msg.header.stamp = s_to_stamp(stamp_s)
+    msg.status = [e.to_msg() for e in entries]
+    return msg
