@@ -211,3 +211,15 @@ def test_backend_registry():
         load_backend("gazebo")
     with pytest.raises(TypeError):
         Backend()  # abstract
+
+
+def test_interfaces_doc_lists_every_topic_and_service():
+    from pathlib import Path
+
+    from crawler_msgs_py import Services
+    from crawler_msgs_py.topics import TOPICS
+
+    doc = (Path(__file__).parents[1] / "docs" / "interfaces.md").read_text()
+    services = [v for k, v in vars(Services).items() if k.isupper()]
+    missing = [name for name in [*TOPICS, *services] if f"| `{name}` |" not in doc]
+    assert missing == []
