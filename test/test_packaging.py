@@ -1,0 +1,79 @@
+"""colcon installs executables to lib/omnicrawler and data to share, as `ros2 run` expects."""
+
+import configparser
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[1]
+
+
+def _console_scripts() -> list[str]:
+    cfg = configparser.ConfigParser()
+    cfg.read(ROOT / "setup.cfg")
+    lines = cfg["options.entry_points"]["console_scripts"].strip().splitlines()
+    return [line.split("=")[0].strip() for line in lines]
+
+
+@pytest.fixture(scope="module")
+def colcon_install(tmp_path_factory) -> Path:
+    colcon = Path(sys.executable).with_name("colcon")
+    if not colcon.exists():
+        pytest.skip("colcon-core/colcon-ros not installed (pip install -e .[test])")
+    tmp = tmp_path_factory.mktemp("ws")
+    src = tmp / "src" / "omnicrawler"
+    files = subprocess.run(
+        ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True
+    )
+    for rel in files.stdout.split():
+        if (ROOT / rel).is_file():
+            (src / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / rel, src / rel)
+    result = subprocess.run(
+        [str(colcon), "build", "--base-paths", "src"],
+        cwd=tmp,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    return tmp / "install" / "omnicrawler"
+
+
+def test_ros2_run_finds_every_executable(colcon_install):
+    scripts = _console_scripts()
+    assert "omnicrawler" in scripts
+    missing = [s for s in scripts if not (colcon_install / "lib" / "omnicrawler" / s).is_file()]
+    assert missing == []
+
+
+def test_share_holds_index_marker_manifest_config_and_launch(colcon_install):
+    share = colcon_install / "share"
+    assert (share / "ament_index" / "resource_index" / "packages" / "omnicrawler").is_file()
+    assert (share / "omnicrawler" / "package.xml").is_file()
+    for rel in (ROOT / "config").rglob("*"):
+        if rel.is_file():
+            assert (
+                share / "omnicrawler" / "config" / rel.relative_to(ROOT / "config")
+            ).is_file(), rel
+    for launch in (ROOT / "launch").glob("*.launch.py"):
+        assert (share / "omnicrawler" / "launch" / launch.name).is_file()
+
+
+def test_package_xml_is_format_3_ament_python():
+    xml = (ROOT / "package.xml").read_text()
+    assert '<package format="3">' in xml
+    assert "<build_type>ament_python</build_type>" in xml
+    for dep in (
+        "rclpy",
+        "std_msgs",
+        "sensor_msgs",
+        "geometry_msgs",
+        "diagnostic_msgs",
+        "std_srvs",
+        "rosgraph_msgs",
+    ):
+        assert f"<exec_depend>{dep}</exec_depend>" in xml
