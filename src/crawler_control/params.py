@@ -102,10 +102,14 @@ def declare(
     the accepted name -> value dict after validation.
     """
     from rcl_interfaces.msg import SetParametersResult
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
     values = {}
     for spec in specs:
-        value = node.declare_parameter(spec.name, spec.default, _descriptor(spec)).value
+        try:
+            value = node.declare_parameter(spec.name, spec.default, _descriptor(spec)).value
+        except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+            raise ValueError(f"invalid parameters: {spec.name}: {exc}") from None
         if isinstance(spec.default, float) and isinstance(value, int):
             value = float(value)
         values[spec.name] = value
