@@ -1,0 +1,366 @@
+"""Body command → synchronised per-module drive and roll commands (pure, no rclpy).
+
+Drive: the three modules are tied together by the links, so they must advance the same
+distance. Each module's progress is the mean sprocket angle of its two chains. A cross-coupled
+loop (:class:`CrossCoupledSync`) makes every module track a common reference — the integral of
+the commanded sprocket rate — and, with a second gain, the mean progress of the other modules:
+a module that falls behind slows the others down instead of being dragged through the links.
+Inside a module the left/right chains are held together the same way.
+
+Traction: :class:`TractionMonitor` flags a module whose drive effort is far below the others'
+(no wall force to push against: lifted off at a junction, or on the singular line) or whose
+sprockets spin clearly faster than the others' (slipping). A flagged module leaves the
+synchronisation (its encoders no longer measure the robot's progress), runs open-loop at the
+reference rate so that it grips again without a jerk, and its share of the load feed-forward
+moves to the others. When it grips again, its encoder offset is re-anchored to the others.
+
+Roll: all three roll actuators turn in sync (a second :class:`CrossCoupledSync` on the roll
+encoders) at ``roll_joint_per_body_rate(D, d)`` times the body roll rate. While the roll
+aligner is engaged (:meth:`ModuleSync.set_roll_override` fresh within
+``roll_override_timeout_s``) its rate replaces the roll part of the body command.
+
+Sign convention: a positive sprocket rate of every drive crawls toward module 1, a positive
+roll joint rate turns the module counter-clockwise about base_link +x relative to its link.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from crawler_msgs_py.messages import BodyCommand, ModuleCommand, RobotState
+from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, MODULES, ROLL_JOINTS
+
+_N = len(MODULES)
+# per module m1..m3: index into ModuleCommand arrays, and into RobotState arrays
+_LEFT = [DRIVE_JOINTS.index(f"{m}_drive_left") for m in MODULES]
+_RIGHT = [DRIVE_JOINTS.index(f"{m}_drive_right") for m in MODULES]
+_STATE_LEFT = [ALL_JOINTS.index(f"{m}_drive_left") for m in MODULES]
+_STATE_RIGHT = [ALL_JOINTS.index(f"{m}_drive_right") for m in MODULES]
+_STATE_ROLL = [ALL_JOINTS.index(j) for j in ROLL_JOINTS]
+
+
+def roll_joint_per_body_rate(pipe_diameter_m: float, module_diameter_m: float) -> float:
+    """Roll joint rate per body roll rate about the pipe axis, −D/d (dimensionless).
+
+    The module shell (diameter d) rolls without slip on the wall (diameter D) while its axis,
+    (D − d)/2 from the pipe axis, is carried round by the links at the body rate Ω. No slip at
+    the contact gives the shell's absolute spin ω_abs = −Ω (D − d)/d; the roll joint measures the
+    shell relative to its link, ω_joint = ω_abs − Ω = −Ω D/d. Raises ValueError unless D > d > 0.
+    """
+    if not (pipe_diameter_m > module_diameter_m > 0.0):
+        raise ValueError(
+            f"need pipe diameter > module diameter > 0, got D={pipe_diameter_m} m, "
+            f"d={module_diameter_m} m"
+        )
+    return -pipe_diameter_m / module_diameter_m
+
+
+@dataclass(frozen=True)
+class SyncGains:
+    """Cross-coupled loop: k_track on the reference error, k_couple on the lead over the others
+    (1/s, i.e. rad/s per rad); the feedback is capped at ±max_correction_radps and the
+    reference is kept within ±max_lag_rad of the mean progress (no wind-up when stalled)."""
+
+    k_track: float = 4.0
+    k_couple: float = 8.0
+    max_correction_radps: float = 4.0
+    max_lag_rad: float = 0.5
+
+
+class CrossCoupledSync:
+    """n axes following one integrated reference rate, each also held to the others' mean."""
+
+    def __init__(self, n: int, gains: SyncGains) -> None:
+        self.n = n
+        self.gains = gains
+        self._ref = 0.0
+        self._offset = np.zeros(n)
+        self._active = np.ones(n, dtype=bool)
+
+    def reset(self, positions: np.ndarray) -> None:
+        """Anchor the reference at the current positions (all axes in sync, all active)."""
+        p = np.asarray(positions, dtype=float)
+        self._offset = p - p.mean()
+        self._ref = float(p.mean())
+        self._active = np.ones(self.n, dtype=bool)
+
+    def progress(self, positions: np.ndarray) -> np.ndarray:
+        """Per-axis progress (positions minus the anchored offsets), rad."""
+        return np.asarray(positions, dtype=float) - self._offset
+
+    def spread(self, positions: np.ndarray) -> float:
+        """Largest progress difference between active axes, rad."""
+        q = self.progress(positions)[self._active]
+        return float(q.max() - q.min()) if q.size else 0.0
+
+    def update(
+        self, rate_ref: float, positions: np.ndarray, active: np.ndarray, dt: float
+    ) -> np.ndarray:
+        """Rate commands (rad/s) for ``positions`` (rad); inactive axes get ``rate_ref``."""
+        g = self.gains
+        act = np.asarray(active, dtype=bool).copy()
+        if not act.any():
+            act[:] = True
+        q = self.progress(positions)
+        kept = act & self._active
+        if kept.any():  # an axis that grips again restarts level with the ones that kept grip
+            for i in np.flatnonzero(act & ~self._active):
+                self._offset[i] += q[i] - q[kept].mean()
+        self._active = act
+        q = self.progress(positions)
+        n_act = int(act.sum())
+        total = float(q[act].sum())
+        mean = total / n_act
+        self._ref = min(max(self._ref + rate_ref * dt, mean - g.max_lag_rad), mean + g.max_lag_rad)
+        lead = q - (total - q) / (n_act - 1) if n_act > 1 else np.zeros(self.n)
+        fb = g.k_track * (self._ref - q) - g.k_couple * lead
+        fb = np.minimum(np.maximum(fb, -g.max_correction_radps), g.max_correction_radps)
+        rates = np.where(act, rate_ref + fb, float(rate_ref))
+        return rates
+
+
+@dataclass(frozen=True)
+class SlipConfig:
+    """Traction-loss detection thresholds.
+
+    A module is flagged when, for ``detect_time_s``, its mean |drive effort| is below
+    ``effort_ratio`` × the mean of the other modules' (while all modules together carry at least
+    ``min_total_effort_nm``) or its sprocket speed exceeds the others' mean by more than
+    ``overspeed_radps``. It is cleared after ``recover_time_s`` above ``recover_ratio`` and
+    without over-speed.
+    """
+
+    effort_ratio: float = 0.25
+    recover_ratio: float = 0.5
+    min_total_effort_nm: float = 0.05
+    overspeed_radps: float = 2.0
+    detect_time_s: float = 0.1
+    recover_time_s: float = 0.3
+
+
+class TractionMonitor:
+    """Per-module traction flags from drive effort and speed (see :class:`SlipConfig`)."""
+
+    def __init__(self, config: SlipConfig, n: int = _N) -> None:
+        self.config = config
+        self.n = n
+        self.active = np.ones(n, dtype=bool)
+        self._timer = np.zeros(n)
+
+    def reset(self) -> None:
+        """All modules gripping again."""
+        self.active[:] = True
+        self._timer[:] = 0.0
+
+    def update(self, effort_nm: np.ndarray, speed_radps: np.ndarray, dt: float) -> np.ndarray:
+        """Per-module traction mask after one step (effort Nm, speed rad/s, dt s)."""
+        c = self.config
+        eff = np.abs(np.asarray(effort_nm, dtype=float))
+        spd = np.asarray(speed_radps, dtype=float)
+        n = self.n
+        others_eff = (eff.sum() - eff) / (n - 1)
+        others_spd = (spd.sum() - spd) / (n - 1)
+        ratio = np.where(self.active, c.effort_ratio, c.recover_ratio)
+        loaded = eff.sum() >= c.min_total_effort_nm
+        bad = (spd - others_spd > c.overspeed_radps) | (loaded & (eff < ratio * others_eff))
+        # bad while active, or good while flagged, counts toward a change of state
+        self._timer = np.where(bad == self.active, self._timer + dt, 0.0)
+        limit = np.where(self.active, c.detect_time_s, c.recover_time_s)
+        flip = self._timer >= limit
+        self.active = self.active ^ flip
+        self._timer[flip] = 0.0
+        if not self.active.any():
+            self.active[int(np.argmax(eff))] = True
+        return self.active.copy()
+
+
+@dataclass(frozen=True)
+class ModuleSyncConfig:
+    """Everything :class:`ModuleSync` needs (SI units).
+
+    ``load_n`` is the axial load the drives carry (weight component along the pipe toward
+    module 3, N), split over the gripping modules by ``load_share`` and sent as effort
+    feed-forward per motor.
+    """
+
+    sprocket_radius_m: float
+    module_diameter_m: float
+    motors_per_module: int = 2
+    pipe_diameter_m: float = 0.075
+    drive: SyncGains = field(default_factory=SyncGains)
+    k_side: float = 8.0
+    roll: SyncGains = field(default_factory=SyncGains)
+    slip: SlipConfig = field(default_factory=SlipConfig)
+    max_drive_speed_radps: float = 12.0
+    max_roll_speed_radps: float = 6.0
+    load_n: float = 0.0
+    load_share: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    cmd_timeout_s: float = 0.5
+    state_timeout_s: float = 0.1
+    roll_override_timeout_s: float = 0.2
+
+    def __post_init__(self) -> None:
+        roll_joint_per_body_rate(self.pipe_diameter_m, self.module_diameter_m)
+        if self.sprocket_radius_m <= 0.0:
+            raise ValueError("sprocket_radius_m must be > 0")
+        if len(self.load_share) != _N or min(self.load_share) < 0 or sum(self.load_share) <= 0:
+            raise ValueError(f"load_share: {_N} values >= 0 with a positive sum")
+
+
+@dataclass(frozen=True)
+class SyncStatus:
+    """For diagnostics: why the output is the safe zero (None = running), which modules grip,
+    who owns the roll channel, and the drive/roll progress spreads (rad)."""
+
+    safe_reason: str | None
+    traction: tuple[bool, ...]
+    roll_owner: str
+    drive_spread_rad: float
+    roll_spread_rad: float
+
+
+class ModuleSync:
+    """Synchronised module controller: ``update(state, now_s) -> ModuleCommand``."""
+
+    def __init__(self, config: ModuleSyncConfig) -> None:
+        self.config = config
+        self._drive = CrossCoupledSync(_N, config.drive)
+        self._roll = CrossCoupledSync(_N, config.roll)
+        self._traction = TractionMonitor(config.slip)
+        self._side_offset = np.zeros(_N)
+        self._cmd = BodyCommand()
+        self._cmd_time: float | None = None
+        self._override: float | None = None
+        self._override_time = -math.inf
+        self._e_stop = False
+        self._last_stamp: float | None = None
+        self._last_out = ModuleCommand.zero()
+        self._safe_reason: str | None = "no joint_states yet"
+        self._spreads = (0.0, 0.0)
+        self._roll_owner = "teleop"
+
+    # -- inputs -----------------------------------------------------------------------------
+    def reconfigure(self, config: ModuleSyncConfig) -> None:
+        """New gains/limits; the loops keep their state."""
+        self.config = config
+        self._drive.gains = config.drive
+        self._roll.gains = config.roll
+        self._traction.config = config.slip
+
+    def set_body_command(self, cmd: BodyCommand, now_s: float) -> None:
+        """Latest body command (crawl m/s, roll rad/s) received at ``now_s``."""
+        self._cmd, self._cmd_time = cmd, now_s
+
+    def set_roll_override(self, roll_rate_radps: float, now_s: float) -> None:
+        """Body roll rate from the roll aligner; owns the roll channel while fresh.
+
+        Raises ValueError for a non-finite rate.
+        """
+        if not math.isfinite(roll_rate_radps):
+            raise ValueError(f"roll override must be finite, got {roll_rate_radps}")
+        self._override, self._override_time = roll_rate_radps, now_s
+
+    def set_e_stop(self, latched: bool) -> None:
+        """While latched the output is the safe zero command."""
+        self._e_stop = latched
+
+    @property
+    def status(self) -> SyncStatus:
+        return SyncStatus(
+            self._safe_reason,
+            tuple(bool(a) for a in self._traction.active),
+            self._roll_owner,
+            *self._spreads,
+        )
+
+    # -- steps ------------------------------------------------------------------------------
+    def references(self, now_s: float) -> tuple[float, float]:
+        """(crawl m/s, body roll rad/s) in force at ``now_s`` after timeouts and arbitration."""
+        c = self.config
+        fresh = self._cmd_time is not None and now_s - self._cmd_time <= c.cmd_timeout_s
+        crawl, roll = (self._cmd.crawl_speed_mps, self._cmd.roll_rate_radps) if fresh else (0, 0)
+        if self._override is not None and now_s - self._override_time <= c.roll_override_timeout_s:
+            self._roll_owner = "roll_alignment"
+            return crawl, self._override
+        self._roll_owner = "teleop"
+        return crawl, roll
+
+    def update(self, state: RobotState, now_s: float) -> ModuleCommand:
+        """One control step on a joint-state sample; ``now_s`` is the node clock (s)."""
+        c = self.config
+        if self._e_stop:
+            return self._safe("e-stop latched")
+        if now_s - state.stamp_s > c.state_timeout_s:
+            return self._safe(f"joint_states stale ({now_s - state.stamp_s:.3f} s old)")
+        if self._last_stamp is not None and state.stamp_s <= self._last_stamp:
+            return self._last_out  # repeated sample: nothing new to act on
+        pos, vel, eff = state.position, state.velocity, state.effort
+        roll_pos = pos[_STATE_ROLL]
+        module_pos = 0.5 * (pos[_STATE_LEFT] + pos[_STATE_RIGHT])
+        side = pos[_STATE_LEFT] - pos[_STATE_RIGHT]
+        gap = self._safe_reason is not None or (
+            self._last_stamp is not None and state.stamp_s - self._last_stamp > c.state_timeout_s
+        )
+        dt = 0.0 if gap or self._last_stamp is None else state.stamp_s - self._last_stamp
+        self._last_stamp = state.stamp_s
+        if gap:
+            self._drive.reset(module_pos)
+            self._roll.reset(roll_pos)
+            self._traction.reset()
+            self._side_offset = side.copy()
+            self._safe_reason = None
+
+        crawl, body_roll = self.references(now_s)
+        before = self._traction.active.copy()
+        effort = 0.5 * (np.abs(eff[_STATE_LEFT]) + np.abs(eff[_STATE_RIGHT]))
+        speed = 0.5 * (vel[_STATE_LEFT] + vel[_STATE_RIGHT])
+        active = self._traction.update(effort, speed, dt)
+        self._side_offset[active & ~before] = side[active & ~before]
+
+        rate = crawl / c.sprocket_radius_m
+        module_rate = self._drive.update(rate, module_pos, active, dt)
+        side_fb = 0.5 * c.k_side * (side - self._side_offset)
+        drive_vel = np.zeros(len(DRIVE_JOINTS))
+        drive_vel[_LEFT] = module_rate - side_fb
+        drive_vel[_RIGHT] = module_rate + side_fb
+        drive_vel = np.clip(drive_vel, -c.max_drive_speed_radps, c.max_drive_speed_radps)
+
+        roll_rate = roll_joint_per_body_rate(c.pipe_diameter_m, c.module_diameter_m) * body_roll
+        roll_vel = np.clip(
+            self._roll.update(roll_rate, roll_pos, np.ones(_N, dtype=bool), dt),
+            -c.max_roll_speed_radps,
+            c.max_roll_speed_radps,
+        )
+
+        share = np.asarray(c.load_share, dtype=float) * active
+        share = share / share.sum() if share.sum() > 0 else np.full(_N, 1.0 / _N)
+        ff_module = c.load_n * c.sprocket_radius_m * share / c.motors_per_module
+        eff_ff = np.zeros(len(DRIVE_JOINTS))
+        eff_ff[_LEFT] = ff_module
+        eff_ff[_RIGHT] = ff_module
+
+        self._spreads = (self._drive.spread(module_pos), self._roll.spread(roll_pos))
+        self._last_out = ModuleCommand(
+            velocity=np.concatenate([drive_vel, roll_vel]),
+            effort=np.concatenate([eff_ff, np.zeros(_N)]),
+        )
+        return self._last_out
+
+    def tick(self, now_s: float) -> ModuleCommand | None:
+        """Watchdog: the safe zero command once when joint_states went silent, else None."""
+        last = self._last_stamp
+        if (
+            self._safe_reason is None
+            and last is not None
+            and now_s - last > self.config.state_timeout_s
+        ):
+            return self._safe("joint_states silent")
+        return None
+
+    def _safe(self, reason: str) -> ModuleCommand:
+        self._safe_reason = reason
+        self._last_out = ModuleCommand.zero()
+        return self._last_out

@@ -1,0 +1,198 @@
+"""Roll alignment: turn the whole robot about the pipe axis to a target angle (pure, no rclpy).
+
+The measured roll is the IMU orientation's roll about the pipe axis
+(:func:`crawler_msgs_py.messages.roll_about_axis`), the output a body roll rate (rad/s about
+base_link +x) that module_sync turns into synchronised roll-joint rates. The plant is close to
+an integrator (body roll rate ≈ commanded rate behind the roll motors' velocity loops), so the
+law is PI with limits:
+
+    e = wrap(target − roll),   u = k_p e + k_i ∫e   (the integral only within integral_zone_rad)
+    |u| ≤ max_rate_radps; |u| may grow by at most max_accel_radps2 · dt per step, shrink at once
+
+Shrinking at once means the braking is never slowed by the acceleration limit, so a P-dominated
+loop on an integrator does not overshoot. Done when |e| ≤ tolerance_rad and the measured roll
+rate stays below settle_rate_radps for settle_time_s.
+
+Ownership: while ALIGNING every step returns a rate (the node publishes it and module_sync lets
+it replace the teleop roll); on done, cancel or abort one final 0 is returned and then None, so
+the override goes stale and teleop owns the roll channel again.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from crawler_msgs_py.messages import ImuState, roll_about_axis
+
+
+def wrap_angle(angle_rad: float) -> float:
+    """Angle wrapped into (−π, π]."""
+    wrapped = math.remainder(angle_rad, 2.0 * math.pi)
+    return math.pi if wrapped == -math.pi else wrapped
+
+
+class Phase(Enum):
+    IDLE = "idle"
+    ALIGNING = "aligning"
+    DONE = "done"
+    CANCELLED = "cancelled"
+    ABORTED = "aborted"
+
+
+@dataclass(frozen=True)
+class RollAlignmentConfig:
+    """Gains (1/s, 1/s²), limits (rad, rad/s, rad/s², s) and the pipe axis (unit vector in
+    ``world``, pointing toward the robot's front). Raises ValueError for a zero axis or a
+    non-positive limit."""
+
+    pipe_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    k_p: float = 1.5
+    k_i: float = 0.3
+    integral_zone_rad: float = math.radians(5.0)
+    max_rate_radps: float = 0.4
+    max_accel_radps2: float = 1.0
+    tolerance_rad: float = math.radians(1.0)
+    settle_rate_radps: float = math.radians(1.0)
+    settle_time_s: float = 0.3
+    imu_timeout_s: float = 0.1
+    timeout_s: float = 30.0
+
+    def __post_init__(self) -> None:
+        if len(self.pipe_axis) != 3 or np.linalg.norm(self.pipe_axis) < 1e-9:
+            raise ValueError(f"pipe_axis must be a non-zero 3-vector, got {self.pipe_axis}")
+        positive = ("max_rate_radps", "max_accel_radps2", "tolerance_rad", "imu_timeout_s")
+        for name in (*positive, "timeout_s"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be > 0")
+
+    @property
+    def axis(self) -> np.ndarray:
+        a = np.asarray(self.pipe_axis, dtype=float)
+        return a / np.linalg.norm(a)
+
+
+@dataclass(frozen=True)
+class RollOutput:
+    """rate_radps: body roll rate to publish (None = publish nothing, teleop owns roll);
+    phase; error_rad: target − measured roll (None before the first IMU sample); reason: why
+    the alignment ended when it was aborted."""
+
+    rate_radps: float | None
+    phase: Phase
+    error_rad: float | None = None
+    reason: str = ""
+
+
+class RollAlignment:
+    """Roll-angle controller: ``engage(target)``, then ``update(imu, now_s)`` per IMU sample."""
+
+    def __init__(self, config: RollAlignmentConfig) -> None:
+        self.config = config
+        self.phase = Phase.IDLE
+        self.target_rad: float | None = None
+        self.reason = ""
+        self._integral = 0.0
+        self._rate = 0.0
+        self._settled_s = 0.0
+        self._start_s = 0.0
+        self._last_stamp: float | None = None
+        self._final_zero = False
+        self._error: float | None = None
+
+    def engage(self, target_rad: float, now_s: float) -> None:
+        """Start aligning to ``target_rad`` (wrapped) at ``now_s`` (node clock, s).
+
+        Raises ValueError if the target is not finite.
+        """
+        if not math.isfinite(target_rad):
+            raise ValueError(f"roll target must be finite, got {target_rad}")
+        self.target_rad = wrap_angle(target_rad)
+        self.phase, self.reason = Phase.ALIGNING, ""
+        self._integral = self._rate = self._settled_s = 0.0
+        self._start_s = now_s
+        self._last_stamp = None
+        self._final_zero = False
+
+    def cancel(self) -> bool:
+        """Stop an alignment; True if one was running."""
+        if self.phase is not Phase.ALIGNING:
+            return False
+        self._finish(Phase.CANCELLED, "cancelled")
+        return True
+
+    def measure(self, imu: ImuState) -> tuple[float, float, float]:
+        """(roll about the pipe axis rad, its rate rad/s, sign of body x along the axis)."""
+        axis = self.config.axis
+        rot = Rotation.from_quat(imu.orientation)
+        rate = float(rot.apply(imu.angular_velocity) @ axis)  # Imu angular velocity: body frame
+        along = float(rot.apply([1.0, 0.0, 0.0]) @ axis)
+        return roll_about_axis(imu.orientation, axis), rate, along
+
+    def update(self, imu: ImuState, now_s: float) -> RollOutput:
+        """One step on an IMU sample received at ``now_s`` (node clock, s)."""
+        c = self.config
+        if self.phase is not Phase.ALIGNING:
+            return self._idle_output()
+        if now_s - imu.stamp_s > c.imu_timeout_s:
+            return self._abort(f"imu stale ({now_s - imu.stamp_s:.3f} s old)")
+        if self._last_stamp is not None and imu.stamp_s <= self._last_stamp:
+            return RollOutput(self._rate, self.phase, self._error)
+        dt = 0.0 if self._last_stamp is None else imu.stamp_s - self._last_stamp
+        self._last_stamp = imu.stamp_s
+        roll, rate, along = self.measure(imu)
+        if abs(along) < math.cos(math.radians(45.0)):
+            return self._abort(f"base_link x is {math.degrees(math.acos(along)):.0f}° off the axis")
+        error = wrap_angle(self.target_rad - roll)
+        self._error = error
+        if now_s - self._start_s > c.timeout_s:
+            return self._abort(f"not aligned within timeout_s = {c.timeout_s} s")
+        if abs(error) <= c.tolerance_rad and abs(rate) <= c.settle_rate_radps:
+            self._settled_s += dt
+            if self._settled_s >= c.settle_time_s:
+                self._finish(Phase.DONE, "")
+                return self._idle_output()
+        else:
+            self._settled_s = 0.0
+        if abs(error) < c.integral_zone_rad:
+            self._integral += error * dt
+        else:
+            self._integral = 0.0
+        u = c.k_p * error + c.k_i * self._integral
+        u = float(np.clip(u, -c.max_rate_radps, c.max_rate_radps))
+        if abs(u) > abs(self._rate):  # accelerate gently, brake at once
+            step = c.max_accel_radps2 * dt
+            u = float(np.clip(u, self._rate - step, self._rate + step))
+        self._rate = u
+        # the output is about base_link +x; the law works about the pipe axis
+        return RollOutput(u if along > 0.0 else -u, self.phase, error)
+
+    def tick(self, now_s: float) -> RollOutput | None:
+        """Watchdog between IMU samples: aborts on IMU silence, delivers a pending final 0."""
+        c = self.config
+        if self.phase is Phase.ALIGNING:
+            if self._last_stamp is not None and now_s - self._last_stamp > c.imu_timeout_s:
+                return self._abort("imu silent")
+            if now_s - self._start_s > c.timeout_s:
+                return self._abort(f"not aligned within timeout_s = {c.timeout_s} s")
+        if self._final_zero:
+            return self._idle_output()
+        return None
+
+    def _finish(self, phase: Phase, reason: str) -> None:
+        self.phase, self.reason = phase, reason
+        self._rate = 0.0
+        self._final_zero = True
+
+    def _abort(self, reason: str) -> RollOutput:
+        self._finish(Phase.ABORTED, reason)
+        return self._idle_output()
+
+    def _idle_output(self) -> RollOutput:
+        rate = 0.0 if self._final_zero else None
+        self._final_zero = False
+        return RollOutput(rate, self.phase, self._error, self.reason)

@@ -1,0 +1,224 @@
+"""Pure tests of the roll alignment (crawler_control.roll_alignment) on a lagging roll plant."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from crawler_control.roll_alignment import (
+    Phase,
+    RollAlignment,
+    RollAlignmentConfig,
+    wrap_angle,
+)
+from crawler_msgs_py.messages import ImuState
+
+DT = 0.004
+VERTICAL = (0.0, 0.0, 1.0)
+HORIZONTAL = (1.0, 0.0, 0.0)
+
+
+def body_rotation(axis, roll_rad, backwards=False):
+    """base_link with x along ±axis and roll ``roll_rad`` about ``axis``."""
+    a = np.asarray(axis, dtype=float)
+    up = np.array([0.0, 0.0, 1.0]) if abs(a[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    ref = up - a * (up @ a)
+    ref /= np.linalg.norm(ref)
+    x = -a if backwards else a
+    body = np.column_stack([x, np.cross(ref, x), ref])
+    return Rotation.from_rotvec(a * roll_rad) * Rotation.from_matrix(body)
+
+
+class RollPlant:
+    """Body roll about the pipe axis behind a first-order velocity loop (time constant tau_s),
+    with an optional stiction band: commanded rates below ``stiction_radps`` do not move it."""
+
+    def __init__(self, axis, roll_rad=0.0, tau_s=0.05, stiction_radps=0.0, backwards=False):
+        self.axis, self.roll, self.tau, self.stiction = axis, roll_rad, tau_s, stiction_radps
+        self.backwards = backwards
+        self.rate = 0.0  # about the pipe axis
+        self.t = 0.0
+
+    def imu(self):
+        rot = body_rotation(self.axis, self.roll, self.backwards)
+        omega_body = rot.inv().apply(np.asarray(self.axis) * self.rate)
+        return ImuState(self.t, rot.as_quat(), omega_body, np.zeros(3))
+
+    def apply(self, body_rate):
+        about_axis = -body_rate if self.backwards else body_rate
+        target = 0.0 if abs(about_axis) < self.stiction else about_axis
+        self.rate += (target - self.rate) * DT / self.tau
+        self.roll += self.rate * DT
+        self.t += DT
+
+
+def align(plant, target_rad, seconds=20.0, config=None):
+    core = RollAlignment(config or RollAlignmentConfig(pipe_axis=plant.axis))
+    core.engage(target_rad, plant.t)
+    trace, published = [], []
+    for _ in range(round(seconds / DT)):
+        out = core.update(plant.imu(), plant.t)
+        if out.rate_radps is not None:
+            published.append(out.rate_radps)
+        plant.apply(out.rate_radps or 0.0)
+        trace.append(plant.roll)
+        if core.phase is not Phase.ALIGNING and out.rate_radps is None:
+            break
+    return core, np.array(trace), published
+
+
+@pytest.mark.parametrize(
+    ("angle", "wrapped"),
+    [(0.0, 0.0), (math.pi, math.pi), (-math.pi, math.pi), (3 * math.pi / 2, -math.pi / 2)],
+)
+def test_wrap_angle(angle, wrapped):
+    assert wrap_angle(angle) == pytest.approx(wrapped)
+
+
+@pytest.mark.parametrize(
+    ("axis", "start_deg", "target_deg", "tau_s", "stiction"),
+    [
+        (VERTICAL, 0.0, 90.0, 0.05, 0.0),
+        (HORIZONTAL, 0.0, 90.0, 0.05, 0.0),
+        (VERTICAL, 0.0, -90.0, 0.05, 0.0),
+        (HORIZONTAL, 30.0, -45.0, 0.1, 0.0),  # slower roll motors
+        (VERTICAL, 0.0, 90.0, 0.05, 0.03),  # stiction: the integral finishes the job
+        (HORIZONTAL, 170.0, -170.0, 0.05, 0.0),  # across ±180°: the short way (+20°)
+    ],
+)
+def test_alignment_within_spec(axis, start_deg, target_deg, tau_s, stiction):
+    plant = RollPlant(axis, math.radians(start_deg), tau_s, stiction)
+    core, trace, published = align(plant, math.radians(target_deg))
+    assert core.phase is Phase.DONE
+    travel = [wrap_angle(r - math.radians(start_deg)) for r in trace]
+    goal = wrap_angle(math.radians(target_deg - start_deg))
+    final_error = abs(wrap_angle(plant.roll - math.radians(target_deg)))
+    overshoot = max(0.0, max(np.sign(goal) * (np.array(travel) - goal)))
+    assert math.degrees(final_error) <= 2.0
+    assert math.degrees(overshoot) <= 5.0
+    assert abs(math.degrees(goal)) <= 180.0
+    assert published[-1] == 0.0  # a final zero hands the roll channel back
+
+
+def test_robot_facing_down_the_axis_flips_output_sign():
+    plant = RollPlant(HORIZONTAL, 0.0, backwards=True)
+    core, _, published = align(plant, math.radians(60.0))
+    assert core.phase is Phase.DONE
+    assert max(published) <= 0.0 < -min(published)  # about body x, which points along -axis
+    assert abs(math.degrees(wrap_angle(plant.roll - math.radians(60.0)))) <= 2.0
+
+
+def test_rate_and_acceleration_limits():
+    cfg = RollAlignmentConfig(pipe_axis=VERTICAL, max_rate_radps=0.3, max_accel_radps2=0.5)
+    plant = RollPlant(VERTICAL)
+    _, _, published = align(plant, math.radians(90.0), config=cfg)
+    rates = np.array(published)
+    assert np.abs(rates).max() <= 0.3 + 1e-12
+    growth = np.diff(np.abs(rates))
+    assert growth.max() <= 0.5 * DT + 1e-12
+
+
+def test_done_needs_settling():
+    plant = RollPlant(VERTICAL, math.radians(90.0))
+    plant.rate = 0.5  # passing the target fast: not done
+    core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL))
+    core.engage(math.radians(90.0), 0.0)
+    core.update(plant.imu(), plant.t)
+    assert core.phase is Phase.ALIGNING
+
+
+def test_cancel_hands_back_once():
+    plant = RollPlant(VERTICAL)
+    core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL))
+    core.engage(math.radians(90.0), 0.0)
+    for _ in range(50):
+        out = core.update(plant.imu(), plant.t)
+        plant.apply(out.rate_radps)
+    assert out.rate_radps > 0.0
+    assert core.cancel()
+    assert core.tick(plant.t).rate_radps == 0.0
+    plant.t += DT
+    assert core.update(plant.imu(), plant.t).rate_radps is None
+    assert core.tick(plant.t) is None
+    assert core.phase is Phase.CANCELLED
+    assert not core.cancel()
+
+
+def test_idle_publishes_nothing():
+    plant = RollPlant(VERTICAL)
+    core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL))
+    assert core.update(plant.imu(), 0.0).rate_radps is None
+    assert core.tick(1.0) is None
+
+
+@pytest.mark.parametrize(
+    ("event", "reason"),
+    [
+        ("stale_sample", "imu stale"),
+        ("silence", "imu silent"),
+        ("timeout", "not aligned within timeout_s"),
+        ("sideways", "off the axis"),
+    ],
+)
+def test_abort_reasons(event, reason):
+    cfg = RollAlignmentConfig(pipe_axis=VERTICAL, imu_timeout_s=0.1, timeout_s=1.0)
+    core = RollAlignment(cfg)
+    plant = RollPlant(VERTICAL)
+    core.engage(math.radians(90.0), 0.0)
+    core.update(plant.imu(), 0.0)
+    if event == "stale_sample":
+        out = core.update(plant.imu(), 0.5)
+    elif event == "silence":
+        out = core.tick(0.2)
+    elif event == "timeout":
+        for _ in range(round(1.1 / DT)):
+            plant.t += DT
+            out = core.update(plant.imu(), plant.t)
+            if core.phase is not Phase.ALIGNING:
+                break
+    else:
+        plant.axis = HORIZONTAL  # the body's x axis now lies across the configured pipe axis
+        plant.t += DT
+        out = core.update(plant.imu(), plant.t)
+    assert core.phase is Phase.ABORTED
+    assert reason in core.reason
+    assert out.rate_radps == 0.0  # one final zero
+
+
+def test_repeated_imu_sample_does_not_integrate():
+    plant = RollPlant(VERTICAL)
+    core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL))
+    core.engage(math.radians(90.0), 0.0)
+    core.update(plant.imu(), 0.0)
+    plant.t += DT
+    sample = plant.imu()
+    first = core.update(sample, plant.t)
+    assert core.update(sample, plant.t).rate_radps == first.rate_radps
+
+
+def test_re_engage_restarts():
+    plant = RollPlant(VERTICAL)
+    core, _, _ = align(plant, math.radians(30.0))
+    assert core.phase is Phase.DONE
+    core, _, _ = align(plant, math.radians(-30.0))
+    assert core.phase is Phase.DONE
+    assert abs(math.degrees(wrap_angle(plant.roll + math.radians(30.0)))) <= 2.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"pipe_axis": (0.0, 0.0, 0.0)}, "non-zero"),
+        ({"max_rate_radps": 0.0}, "max_rate_radps"),
+        ({"timeout_s": -1.0}, "timeout_s"),
+    ],
+)
+def test_bad_config_rejected(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        RollAlignmentConfig(**kwargs)
+
+
+def test_engage_rejects_non_finite_target():
+    with pytest.raises(ValueError, match="finite"):
+        RollAlignment(RollAlignmentConfig()).engage(math.nan, 0.0)
