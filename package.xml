@@ -22,7 +22,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-can</exec_depend>
-  <!-- pybullet, cantools and mcap-ros2-support have no apt packages: see README (pip). -->
+  <!-- pybullet, cantools and rosbags have no apt packages: see README (pip). -->
 
   <test_depend>python3-pytest</test_depend>
 
