@@ -1,0 +1,59 @@
+"""Timing of the statics optimiser; prints one JSON object.
+
+    PYTHONPATH=src .venv/bin/python bench/optimiser.py
+
+solve_ms: one `solve` (median of repeats), sweep_1000_s: a 40 × 25 (D, μ) sweep, diagnose_ms:
+one infeasible `solve` including the bisections behind its message. Targets: < 5 ms, < 3 s.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+import scipy
+
+from crawler_control.config import RobotParams
+from crawler_control.statics import PipeCase, solve, sweep
+
+
+def _median_ms(fn: Callable[[], object], repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(times)
+
+
+def main() -> None:
+    params = RobotParams.from_yaml()
+    design = PipeCase(0.075, 0.7)
+    diameters = np.linspace(0.065, 0.100, 40)
+    mus = np.linspace(0.3, 0.9, 25)
+    out: dict[str, object] = {
+        "python": platform.python_version(),
+        "scipy": scipy.__version__,
+        "cpus": os.cpu_count(),
+    }
+    for model in ("freebody", "paper"):
+        suffix = "" if model == "freebody" else "_paper"
+        solve_ms = _median_ms(lambda m=model: solve(params, design, m), 200)
+        out["solve_ms" + suffix] = round(solve_ms, 3)
+        start = time.perf_counter()
+        sw = sweep(params, diameters, mus, model)
+        out["sweep_1000_s" + suffix] = round(time.perf_counter() - start, 3)
+        out["sweep_feasible" + suffix] = int(sw.feasible.sum())
+    low_mu = PipeCase(0.075, 0.03)
+    out["diagnose_ms"] = round(_median_ms(lambda: solve(params, low_mu), 10), 1)
+    out["diagnose_message"] = solve(params, low_mu).message
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Pure control core (no rclpy) and the thin rclpy nodes around it."""
