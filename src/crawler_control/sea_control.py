@@ -1,0 +1,291 @@
+"""Closed-loop torque control of the two series elastic actuators J2/J3 (pure, no rclpy).
+
+Measured torque from the spring deflection (the contract's SEA motor angle is already at the
+gearbox output, i.e. θ_motor/N):
+
+    τ = k_s (θ_m − θ_j − offset),   τ̇ = k_s (θ̇_m − θ̇_j)
+
+Per joint (:class:`SeaAxis`), with r the setpoint after a rate limit (ṙ then bounded):
+
+    u = k_ff r + k_p (r − τ) + k_i ∫(r − τ) + k_d (ṙ − τ̇)
+
+The feed-forward carries the static torque (in steady state the motor holds the spring with
+u = τ), P and D place the motor-inertia/spring resonance (with the joint held, J s² + (b + k_s
+k_d) s + k_s (k_ff + k_p) is the closed-loop characteristic polynomial), I removes the friction
+error. The D term acts on the torque-rate error, so it damps without braking a ramp of the
+reference and without a derivative kick (ṙ ≤ setpoint_rate_nm_per_s). The integral is clamped
+to ±i_limit_nm and frozen while the output saturates in the error's direction (anti-windup);
+the output is limited to ±max_motor_torque_nm and its slew to max_output_rate_nm_per_s.
+
+Safety (:class:`SeaTorqueController`): |τ| > torque_limit_nm or |θ_m − θ_j − offset| >
+deflection_limit_rad trips a latched fault (output 0) until :meth:`reset_fault` with the joint
+back inside the limits; a latched e-stop, a joint-state sample older than state_timeout_s, or
+none for that long, give the safe zero output (not latched: control resumes bumplessly, the
+reference restarting from the measured torque).
+
+The setpoint scheduler (:func:`scheduled_setpoints`) takes τ2, τ3 from the statics optimiser
+for the pipe at hand (diameter, μ, incline, roll, margin).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from crawler_control.config import RobotParams
+from crawler_control.statics import PipeCase, solve
+from crawler_msgs_py.messages import RobotState, SeaCommand, SeaSetpoint
+from crawler_msgs_py.names import ALL_JOINTS, SEA_JOINTS, SEA_MOTORS
+
+_MOTOR = [ALL_JOINTS.index(m) for m in SEA_MOTORS]  # RobotState indices, J2 then J3
+_JOINT = [ALL_JOINTS.index(j) for j in SEA_JOINTS]
+
+
+@dataclass(frozen=True)
+class SeaGains:
+    """k_p (Nm/Nm), k_i (1/s), k_d (s: Nm per Nm/s of torque rate), k_ff (Nm/Nm) and the
+    integral authority i_limit_nm (Nm)."""
+
+    k_p: float = 60.0
+    k_i: float = 50.0
+    k_d: float = 1.0
+    k_ff: float = 1.0
+    i_limit_nm: float = 0.3
+
+
+@dataclass(frozen=True)
+class SeaLimits:
+    """Output saturation (Nm) and slew (Nm/s), setpoint slew (Nm/s), the fault trips (Nm, rad)
+    and the encoder staleness limit (s)."""
+
+    max_motor_torque_nm: float = 1.0
+    max_output_rate_nm_per_s: float = 200.0
+    setpoint_rate_nm_per_s: float = 3.6
+    torque_limit_nm: float = 1.0
+    deflection_limit_rad: float = 0.9
+    state_timeout_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if not value > 0.0:
+                raise ValueError(f"{name} must be > 0, got {value}")
+
+
+@dataclass(frozen=True)
+class SeaConfig:
+    """Spring stiffness k_s (Nm/rad), calibrated deflection offsets (rad, J2, J3), gains, limits.
+    Raises ValueError for a non-positive stiffness."""
+
+    stiffness_nm_per_rad: float
+    deflection_offset_rad: tuple[float, float] = (0.0, 0.0)
+    gains: SeaGains = field(default_factory=SeaGains)
+    limits: SeaLimits = field(default_factory=SeaLimits)
+
+    def __post_init__(self) -> None:
+        if not self.stiffness_nm_per_rad > 0.0:
+            raise ValueError(f"stiffness_nm_per_rad must be > 0, got {self.stiffness_nm_per_rad}")
+
+
+class SeaAxis:
+    """One SEA's torque loop (no safety logic; see :class:`SeaTorqueController`)."""
+
+    def __init__(self, gains: SeaGains, limits: SeaLimits) -> None:
+        self.gains, self.limits = gains, limits
+        self.reference_nm = 0.0
+        self.output_nm = 0.0
+        self._integral = 0.0
+
+    @property
+    def integral_nm(self) -> float:
+        """The integral term k_i ∫e, Nm."""
+        return self.gains.k_i * self._integral
+
+    def reset(self, torque_nm: float) -> None:
+        """Bumpless restart: the reference starts at the measured torque, output from 0."""
+        self.reference_nm = torque_nm
+        self.output_nm = 0.0
+        self._integral = 0.0
+
+    def update(self, setpoint_nm: float, torque_nm: float, torque_rate: float, dt: float) -> float:
+        """Motor torque at the gearbox output (Nm) for one step of ``dt`` s."""
+        g, lim = self.gains, self.limits
+        step = lim.setpoint_rate_nm_per_s * dt
+        change = min(max(setpoint_nm - self.reference_nm, -step), step)
+        self.reference_nm += change
+        r = self.reference_nm
+        r_rate = change / dt if dt > 0.0 else 0.0
+        error = r - torque_nm
+        base = g.k_ff * r + g.k_p * error + g.k_d * (r_rate - torque_rate)
+        u = base + g.k_i * self._integral
+        saturated = abs(u) >= lim.max_motor_torque_nm and error * u > 0.0
+        if not saturated and g.k_i > 0.0:
+            bound = g.i_limit_nm / g.k_i
+            self._integral = min(max(self._integral + error * dt, -bound), bound)
+        u = base + g.k_i * self._integral
+        u = min(max(u, -lim.max_motor_torque_nm), lim.max_motor_torque_nm)
+        slew = lim.max_output_rate_nm_per_s * dt
+        self.output_nm += min(max(u - self.output_nm, -slew), slew)
+        return self.output_nm
+
+
+@dataclass(frozen=True)
+class SeaStatus:
+    """For diagnostics: fault (latched, None = none), safe (why the output is 0 now, None =
+    controlling), measured torque, reference and deflection per SEA (Nm, Nm, rad)."""
+
+    fault: str | None
+    safe: str | None
+    torque_nm: tuple[float, float]
+    reference_nm: tuple[float, float]
+    deflection_rad: tuple[float, float]
+
+
+class SeaTorqueController:
+    """Both SEAs: ``set_setpoint`` then ``update(state, now_s) -> SeaCommand`` per sample."""
+
+    def __init__(self, config: SeaConfig) -> None:
+        self.config = config
+        self._axes = [SeaAxis(config.gains, config.limits) for _ in SEA_JOINTS]
+        self._setpoint = np.zeros(len(SEA_JOINTS))
+        self._fault: str | None = None
+        self._safe: str | None = "no joint_states yet"
+        self._last_stamp: float | None = None
+        self._torque = np.zeros(len(SEA_JOINTS))
+        self._deflection = np.zeros(len(SEA_JOINTS))
+        self._last_out = SeaCommand.zero()
+        self._e_stop = False
+
+    def reconfigure(self, config: SeaConfig) -> None:
+        """New stiffness/offsets/gains/limits; the loops keep their state."""
+        self.config = config
+        for axis in self._axes:
+            axis.gains, axis.limits = config.gains, config.limits
+
+    def set_setpoint(self, setpoint: SeaSetpoint) -> None:
+        """Desired joint torques (Nm, + opens the zig-zag)."""
+        self._setpoint = setpoint.effort.copy()
+
+    @property
+    def setpoint_nm(self) -> np.ndarray:
+        return self._setpoint.copy()
+
+    def set_e_stop(self, latched: bool) -> None:
+        """While latched the output is zero; afterwards control resumes bumplessly."""
+        self._e_stop = latched
+
+    @property
+    def status(self) -> SeaStatus:
+        def pair(values: np.ndarray) -> tuple[float, float]:
+            return float(values[0]), float(values[1])
+
+        return SeaStatus(
+            self._fault,
+            self._safe,
+            pair(self._torque),
+            pair(np.array([a.reference_nm for a in self._axes])),
+            pair(self._deflection),
+        )
+
+    def measure(self, state: RobotState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(torque Nm, torque rate Nm/s, deflection rad) of J2, J3 from the encoders."""
+        k = self.config.stiffness_nm_per_rad
+        pos, vel = state.position, state.velocity
+        deflection = pos[_MOTOR] - pos[_JOINT] - np.asarray(self.config.deflection_offset_rad)
+        return k * deflection, k * (vel[_MOTOR] - vel[_JOINT]), deflection
+
+    def update(self, state: RobotState, now_s: float) -> SeaCommand:
+        """One control step on a joint-state sample; ``now_s`` is the node clock (s)."""
+        lim = self.config.limits
+        torque, rate, deflection = self.measure(state)
+        self._torque, self._deflection = torque, deflection
+        if self._fault is None:
+            over = [
+                f"{j}: |τ| = {abs(t):.3f} Nm > torque_limit_nm {lim.torque_limit_nm}"
+                for j, t in zip(SEA_JOINTS, torque, strict=True)
+                if abs(t) > lim.torque_limit_nm
+            ] + [
+                f"{j}: |deflection| = {abs(d):.3f} rad > deflection_limit_rad "
+                f"{lim.deflection_limit_rad}"
+                for j, d in zip(SEA_JOINTS, deflection, strict=True)
+                if abs(d) > lim.deflection_limit_rad
+            ]
+            if over:
+                self._fault = "; ".join(over)
+        if self._fault is not None:
+            return self._zero("fault latched")
+        if self._e_stop:
+            return self._zero("e-stop latched")
+        age = now_s - state.stamp_s
+        if age > lim.state_timeout_s:
+            return self._zero(f"joint_states stale ({age:.3f} s old)")
+        if self._last_stamp is not None and state.stamp_s <= self._last_stamp:
+            return self._last_out  # repeated sample
+        resume = self._safe is not None or (
+            self._last_stamp is not None and state.stamp_s - self._last_stamp > lim.state_timeout_s
+        )
+        dt = 0.0 if resume else state.stamp_s - self._last_stamp
+        self._last_stamp = state.stamp_s
+        if resume:
+            for axis, t in zip(self._axes, torque, strict=True):
+                axis.reset(float(t))
+            self._safe = None
+        out = [
+            axis.update(float(sp), float(t), float(r), dt)
+            for axis, sp, t, r in zip(self._axes, self._setpoint, torque, rate, strict=True)
+        ]
+        self._last_out = SeaCommand(effort=np.array(out))
+        return self._last_out
+
+    def tick(self, now_s: float) -> SeaCommand | None:
+        """Watchdog: the safe zero command once when joint_states went silent, else None."""
+        last = self._last_stamp
+        if (
+            self._safe is None
+            and last is not None
+            and now_s - last > self.config.limits.state_timeout_s
+        ):
+            return self._zero("joint_states silent")
+        return None
+
+    def reset_fault(self) -> tuple[bool, str]:
+        """Clear a latched fault if the last measurement is within the limits."""
+        if self._fault is None:
+            return True, "no fault latched"
+        lim = self.config.limits
+        if np.any(np.abs(self._torque) > lim.torque_limit_nm) or np.any(
+            np.abs(self._deflection) > lim.deflection_limit_rad
+        ):
+            return False, f"still outside the limits: {self._fault}"
+        self._fault = None
+        return True, "fault cleared"
+
+    @property
+    def fault(self) -> str | None:
+        """The latched fault, or None."""
+        return self._fault
+
+    def _zero(self, reason: str) -> SeaCommand:
+        self._safe = reason
+        self._last_out = SeaCommand.zero()
+        return self._last_out
+
+
+def scheduled_setpoints(
+    params: RobotParams,
+    diameter_m: float,
+    mu: float,
+    incline_deg: float = 90.0,
+    roll_deg: float = 0.0,
+    margin: float = 1.0,
+    model: str = "freebody",
+) -> SeaSetpoint:
+    """J2/J3 torque setpoints (τ2, τ3 of the statics optimum × margin) for a pipe.
+
+    Raises ValueError if the case is infeasible (with the optimiser's "needs μ ≥ ..."
+    message) or invalid (GeometryError is a ValueError).
+    """
+    result = solve(params, PipeCase(diameter_m, mu, incline_deg, roll_deg), model, margin)
+    if not result.feasible or result.torque_nm is None:
+        raise ValueError(f"no SEA setpoints for D={diameter_m} m, μ={mu}: {result.message}")
+    return SeaSetpoint(effort=np.array([result.torque_nm[1], result.torque_nm[2]]))
