@@ -47,6 +47,7 @@ SAMPLES = {
     Topics.SEA_COMMANDS: SeaCommand(effort=[0.3, 0.25]).to_msg(2.0),
     Topics.SEA_SETPOINTS: SeaSetpoint(effort=[0.37, 0.28]).to_msg(2.0),
     Topics.ROLL_TARGET: Float64(data=1.5708),
+    Topics.ROLL_COMMAND: Float64(data=-0.2),
     Topics.E_STOP: Bool(data=True),
     Topics.JOY: Joy(axes=[0.0, 0.5], buttons=[1, 0, 0]),
     Topics.ROBOT_DESCRIPTION: String(data="<robot name='omnicrawler'/>"),

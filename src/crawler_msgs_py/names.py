@@ -43,6 +43,9 @@ class Topics:
     SEA_COMMANDS = "sea_commands"
     SEA_SETPOINTS = "sea_setpoints"
     ROLL_TARGET = "roll_target"
+    #: Body roll rate from roll_alignment while engaged; module_sync lets it replace the roll of
+    #: cmd_body while it is fresh (see docs/control.md, "Arbitration").
+    ROLL_COMMAND = "roll_alignment/cmd_roll"
     E_STOP = "e_stop"
     JOY = "joy"
     ROBOT_DESCRIPTION = "robot_description"

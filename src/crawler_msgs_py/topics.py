@@ -38,6 +38,7 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec(Topics.SEA_COMMANDS, JointState, qos.COMMAND),
         TopicSpec(Topics.SEA_SETPOINTS, JointState, qos.LATCHED),
         TopicSpec(Topics.ROLL_TARGET, Float64, qos.LATCHED),
+        TopicSpec(Topics.ROLL_COMMAND, Float64, qos.COMMAND),
         TopicSpec(Topics.E_STOP, Bool, qos.LATCHED),
         TopicSpec(Topics.JOY, Joy, qos.SENSOR),
         TopicSpec(Topics.ROBOT_DESCRIPTION, String, qos.LATCHED),
