@@ -1,0 +1,732 @@
+"""``CanBackend``: the robot's boards over CAN behind the contract's Backend interface.
+
+Each :meth:`advance` services the bus: bus-fault supervision and re-open, receive and decode,
+board supervision, then the host's cyclic frames that are due (host heartbeat, drive/roll/SEA
+setpoints at their DBC cycle times, the e-stop frame while latched). Safety rules:
+
+- Host heartbeat always; command frames always (zeros when a board may not move), so the boards'
+  setpoint watchdogs are fed only while the host is alive.
+- No board is enabled before every board has reported READY (fresh heartbeat, watchdog
+  configuration acknowledged); ``auto_enable`` then enables them, else :meth:`set_enabled`.
+- A board silent for more than ``rx_timeout_s`` is stale: its actuators are commanded to zero,
+  ``/diagnostics`` reports it STALE, and its joints keep their last values.
+- A board that leaves ENABLED without being asked (fault, watchdog, reboot, stale) is *lost*:
+  zero commands until an explicit :meth:`set_enabled` (True), which also clears latched faults.
+  The other boards continue.
+- :meth:`set_e_stop` sends the broadcast e-stop frame at once and every 100 ms while latched;
+  :meth:`stop` sends it too (the node's shutdown, also on SIGINT, calls :meth:`stop`).
+- Commands outside the DBC ranges are clamped and reported; unknown ids, wrong DLCs and
+  out-of-range payloads are counted and ignored; bus-off is recovered by re-opening with back-off.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import can
+import numpy as np
+
+from crawler_control.config import load_yaml, resolve_config
+from crawler_control.params import ParamSpec
+from crawler_hw_bridge.bus import BusHealth, CanBus, bus_opener
+from crawler_hw_bridge.codec import (
+    HOST,
+    BoardState,
+    Codec,
+    ConfigKey,
+    Decoded,
+    EStopAction,
+    Fault,
+    Request,
+)
+from crawler_hw_bridge.errors import CanInitError, CanTimeoutError
+from crawler_hw_bridge.wiring import (
+    BOARDS,
+    IMU_BOARD,
+    IMU_SIGNALS,
+    SPRING_JOINT_BOARDS,
+    WIRING,
+    command_signals,
+    torque_constants,
+)
+from crawler_msgs_py.backend import Backend, BackendSample
+from crawler_msgs_py.messages import Diagnostic, ImuState, Level, RobotCommand, RobotState
+from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, SEA_JOINTS, SEA_MOTORS
+
+_LOG = logging.getLogger("crawler_hw_bridge")
+HW_BRIDGE_YAML = "hw_bridge.yaml"
+NODE_NAME = "hw_bridge"
+DIAG_PREFIX = "omnicrawler/can: "
+#: How long a clamp or a rejected frame keeps the protocol diagnostic at WARN, s.
+PROTOCOL_WARN_HOLD_S = 1.0
+#: After start and after an e-stop release, boards still in ESTOP are sent RELEASE for this
+#: long, s. Outside it the host never releases an e-stop it did not latch itself.
+RELEASE_WINDOW_S = 1.0
+#: Shortest interval between two state/config requests to one board (until it answers), s.
+REQUEST_INTERVAL_S = 0.02
+_READY = (BoardState.READY, BoardState.ENABLED)
+SpringModel = tuple[Sequence[float], Sequence[float], Sequence[float]]
+
+
+@dataclass(frozen=True)
+class CanConfig:
+    """The CAN parameters (see config/hw_bridge.yaml and docs/interfaces.md for units)."""
+
+    interface: str
+    channel: str
+    bitrate: int
+    dbc_file: str
+    node_ids: tuple[int, ...]
+    tx_timeout_s: float
+    bus_error_threshold: int
+    reopen_backoff_initial_s: float
+    reopen_backoff_max_s: float
+    log_file: str
+    rx_timeout_s: float
+    board_heartbeat_timeout_s: float
+    board_setpoint_timeout_s: float
+    auto_enable: bool
+    sea_zero_offset_rad: tuple[float, ...]
+    spring_preload_nm: tuple[float, ...]
+    spring_reference_rad: tuple[float, ...]
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any]) -> CanConfig:
+        """From a parameter dict (extra keys ignored; missing keys take the YAML defaults).
+
+        Raises:
+            ValueError: a value fails its ParamSpec (type, range, list length).
+        """
+        values = {**_yaml_defaults(), **{k: v for k, v in params.items() if k in _FIELDS}}
+        errors = [r for s in can_specs() if (r := s.check(values[s.name])) is not None]
+        for name, size in (
+            ("node_ids", len(BOARDS)),
+            ("sea_zero_offset_rad", 2),
+            ("spring_preload_nm", 2),
+            ("spring_reference_rad", 2),
+        ):
+            if len(values[name]) != size:
+                errors.append(f"{name}: expected {size} values, got {len(values[name])}")
+        if values["reopen_backoff_initial_s"] > values["reopen_backoff_max_s"]:
+            errors.append("reopen_backoff_initial_s must be <= reopen_backoff_max_s")
+        if errors:
+            raise ValueError("invalid CAN parameters: " + "; ".join(errors))
+        kinds = {f.name: f.type for f in fields(cls)}
+        return cls(
+            **{k: tuple(values[k]) if kinds[k].startswith("tuple") else values[k] for k in _FIELDS}
+        )
+
+
+_FIELDS = tuple(f.name for f in fields(CanConfig))
+
+_DESCRIPTIONS: dict[str, tuple[str, float | None, float | None]] = {
+    "interface": ("python-can interface (socketcan on the robot, virtual in tests)", None, None),
+    "channel": ("CAN channel of the interface", None, None),
+    "bitrate": ("bus bit rate, bit/s", 10_000, 1_000_000),
+    "dbc_file": ("protocol description (DBC) in the config directory, or a path", None, None),
+    "node_ids": ("CAN node ids of boards M1, M2, M3, SEA_J2, SEA_J3 (1..63)", 1, 63),
+    "tx_timeout_s": ("longest a single send may block, s", 0.0, 0.1),
+    "bus_error_threshold": ("consecutive send/receive failures taken as bus-off", 1, 1000),
+    "reopen_backoff_initial_s": ("bus-off recovery: first re-open delay, s (doubles)", 0.001, 60.0),
+    "reopen_backoff_max_s": ("bus-off recovery: longest re-open delay, s", 0.001, 600.0),
+    "log_file": ("log every frame to this .asc/.blf file ('' = off)", None, None),
+    "rx_timeout_s": ("a board silent this long is stale and its actuators zeroed, s", 0.005, 10.0),
+    "board_heartbeat_timeout_s": (
+        "board watchdog on the host heartbeat (sent to boards), s",
+        0.01,
+        10.0,
+    ),
+    "board_setpoint_timeout_s": (
+        "board watchdog on each setpoint frame (sent to boards), s",
+        0.01,
+        10.0,
+    ),
+    "auto_enable": ("enable the boards as soon as every board is ready", None, None),
+    "sea_zero_offset_rad": (
+        "J2, J3 motor minus joint angle at zero spring torque, rad",
+        -math.pi,
+        math.pi,
+    ),
+    "spring_preload_nm": ("J1, J4 spring torque at spring_reference_rad, Nm", -10.0, 10.0),
+    "spring_reference_rad": (
+        "J1, J4 joint angle at which the preload is given, rad",
+        -math.pi,
+        math.pi,
+    ),
+}
+
+
+def _yaml_defaults() -> dict[str, Any]:
+    params = load_yaml(HW_BRIDGE_YAML)[NODE_NAME]["ros__parameters"]
+    missing = [k for k in _FIELDS if k not in params]
+    if missing:
+        raise ValueError(f"{HW_BRIDGE_YAML}: missing CAN parameter(s) {missing}")
+    return {k: params[k] for k in _FIELDS}
+
+
+def can_specs() -> tuple[ParamSpec, ...]:
+    """The CAN parameters as ParamSpecs, defaults from config/hw_bridge.yaml (all read-only:
+    the bus and the protocol cannot change under a running robot)."""
+    defaults = _yaml_defaults()
+    return tuple(
+        ParamSpec(name, defaults[name], desc, lo=lo, hi=hi, read_only=True)
+        for name, (desc, lo, hi) in _DESCRIPTIONS.items()
+    )
+
+
+@dataclass
+class BoardLink:
+    """What the host knows about one board."""
+
+    name: str
+    node_id: int
+    state: BoardState | None = None  # None: never heard, or stale since
+    fault: Fault = Fault.NONE
+    last_rx_s: float = -math.inf
+    stale: bool = True
+    stale_events: int = 0
+    lost: bool = False
+    lost_reason: str = ""
+    config_acked: set[ConfigKey] = field(default_factory=set)
+    next_request_s: float = -math.inf
+    fault_reports: int = 0
+    last_fault_report: str = ""
+    rx_errors_reported: int = 0
+
+    @property
+    def ready(self) -> bool:
+        return not self.stale and self.state in _READY and self.config_acked == set(ConfigKey)
+
+
+class CanBackend(Backend):
+    """The boards of ``omnicrawler.dbc`` on a python-can bus.
+
+    Args:
+        config: CAN parameters (default: config/hw_bridge.yaml).
+        open_bus: bus factory (default: ``can.Bus(interface, channel, bitrate)`` from config).
+        clock: monotonic time source, s (sim time under emulation).
+        log_clock: time stamps for frames the host sends (default: ``clock``; wall time suits
+            logs of a real bus, whose received frames carry kernel time).
+        codec: the protocol (default: ``config.dbc_file`` with ``config.node_ids``).
+        robot_yaml: parsed robot.yaml (default: the installed one) for torque constants, SEA
+            and spring stiffness.
+        spring_model: J1/J4 spring ``(stiffness Nm/rad, preload Nm, reference rad)``, two
+            values each, for their torque estimate τ = preload − k (q − reference); default:
+            robot.yaml stiffness with the configured preload/reference.
+
+    Raises:
+        CanInitError: the DBC cannot be loaded or does not match the node ids.
+        ValueError: robot.yaml lacks a value the estimates need.
+    """
+
+    simulated = False
+
+    def __init__(
+        self,
+        config: CanConfig | None = None,
+        *,
+        open_bus: Callable[[], can.BusABC] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        log_clock: Callable[[], float] | None = None,
+        codec: Codec | None = None,
+        robot_yaml: Mapping[str, Any] | None = None,
+        spring_model: SpringModel | None = None,
+    ):
+        self.config = config if config is not None else CanConfig.from_params({})
+        cfg = self.config
+        if codec is None:
+            try:
+                path = resolve_config(cfg.dbc_file)
+            except FileNotFoundError as exc:
+                raise CanInitError(str(exc)) from exc
+            codec = Codec.from_file(path, dict(zip(BOARDS, cfg.node_ids, strict=True)))
+        self.codec = codec
+        missing = sorted(set(BOARDS) - set(codec.boards))
+        if missing:
+            raise CanInitError(f"DBC lacks board(s) {missing}")
+        robot = (load_yaml("robot.yaml") if robot_yaml is None else robot_yaml)["robot"]
+        self._kt = torque_constants({"robot": robot})
+        self._sea_k = float(robot["sea"]["spring_stiffness_nm_per_rad"])
+        if spring_model is None:
+            k_deg = robot["springs"]["stiffness_nm_per_deg"]
+            spring_model = (
+                [math.degrees(float(k_deg[0])), math.degrees(float(k_deg[-1]))],
+                cfg.spring_preload_nm,
+                cfg.spring_reference_rad,
+            )
+        self._spring = tuple(np.asarray(v, dtype=float) for v in spring_model)
+        self._clock = clock
+        self._log_clock = log_clock if log_clock is not None else clock
+        self._open_bus = open_bus or bus_opener(cfg.interface, cfg.channel, cfg.bitrate)
+        self.bus: CanBus | None = None
+        self.boards = {b: BoardLink(b, codec.node_ids[b]) for b in BOARDS}
+        self._commands = {b: command_signals(b) for b in BOARDS}
+        self._values: dict[tuple[str, str, str], float] = {}  # (board, kind, signal) -> value
+        self._command = RobotCommand.zero()
+        self._joint_index = {n: i for i, n in enumerate(ALL_JOINTS)}
+        self._cmd_index = {n: i for i, n in enumerate(MODULE_ACTUATORS)}
+        self._sea_index = {n: i for i, n in enumerate(SEA_MOTORS)}
+        self._next_tx: dict[tuple[str, str], float] = {}
+        self._period = {(b, k): p for b, k, p in codec.cyclic(HOST)}
+        self._estop_period_s = codec.message(HOST, "EStop").cycle_time / 1000.0
+        self._next_estop_s = -math.inf
+        self._release_until_s = -math.inf
+        self.e_stop_latched = False
+        self.enable_requested = cfg.auto_enable
+        self.armed = False
+        self._hb_counter = 0
+        self.clamps: dict[tuple[str, str], int] = {}
+        self._last_protocol_event_s = -math.inf
+        self._seen_rejected = 0
+        self._started = False
+        self._stopped = False
+        self.started_s = 0.0
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any]) -> CanBackend:
+        """A CanBackend from node parameters (see :func:`can_specs`)."""
+        return cls(CanConfig.from_params(params), log_clock=time.time)
+
+    # --- Backend ------------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Open the bus (and the log file). Raises CanInitError if either fails."""
+        listeners = []
+        if self.config.log_file:
+            try:
+                listeners.append(can.Logger(self.config.log_file))
+            except (OSError, ValueError) as exc:
+                raise CanInitError(f"cannot log to {self.config.log_file!r}: {exc}") from exc
+        cfg = self.config
+        self.bus = CanBus(
+            self._open_bus,
+            self._clock,
+            tx_timeout_s=cfg.tx_timeout_s,
+            error_threshold=cfg.bus_error_threshold,
+            backoff_initial_s=cfg.reopen_backoff_initial_s,
+            backoff_max_s=cfg.reopen_backoff_max_s,
+            listeners=listeners,
+        )
+        try:
+            self.bus.open()
+        except CanInitError:
+            self.bus.close()
+            raise
+        now = self._clock()
+        self.started_s = now
+        self._next_tx = dict.fromkeys(self._period, now)
+        self._release_until_s = now + RELEASE_WINDOW_S
+        self._started, self._stopped = True, False
+        _LOG.info("CAN bus open (%s %s, %d bit/s)", cfg.interface, cfg.channel, cfg.bitrate)
+
+    def stop(self) -> None:
+        """Send the e-stop frame, then close the bus and the log (idempotent)."""
+        if not self._started or self._stopped:
+            return
+        self._stopped = True
+        self.e_stop_latched = True
+        self.armed = False
+        self._send(HOST, "EStop", {"Active": EStopAction.STOP})
+        self.bus.close()
+        _LOG.info("CAN backend stopped (e-stop sent)")
+
+    def now_s(self) -> float:
+        return self._clock()
+
+    def advance(self, dt_s: float) -> None:
+        """Service the bus once: receive, supervise, send what is due (never blocks on faults)."""
+        if not self._started or self._stopped:
+            return
+        self.poll()
+        self._transmit(self._clock())
+
+    def poll(self) -> None:
+        """Receive and decode every waiting frame and supervise the boards (no sending)."""
+        if not self._started or self._stopped:
+            return
+        self.bus.service()
+        now = self._clock()
+        for msg in self.bus.receive():
+            decoded = self.codec.decode(
+                msg.arbitration_id,
+                msg.data,
+                is_extended_id=msg.is_extended_id,
+                is_remote_frame=msg.is_remote_frame,
+            )
+            if decoded is not None and decoded.board != HOST:
+                self._on_frame(decoded, now)
+        if self.codec.stats.rejected != self._seen_rejected:
+            self._seen_rejected = self.codec.stats.rejected
+            self._last_protocol_event_s = now
+        self._supervise(now)
+
+    def read(self) -> BackendSample:
+        """Newest measurements (stale boards keep their last values; see diagnostics)."""
+        n = len(ALL_JOINTS)
+        pos, vel, eff = np.zeros(n), np.zeros(n), np.zeros(n)
+        for w in WIRING:
+            i = self._joint_index[w.joint]
+            pos[i] = self._value(w.board, w.position.kind, w.position.signal)
+            vel[i] = self._value(w.board, w.velocity.kind, w.velocity.signal)
+            if w.current is not None:
+                eff[i] = self._kt[w.actuator] * self._value(
+                    w.board, w.current.kind, w.current.signal
+                )
+        for k, joint in enumerate(SEA_JOINTS):
+            i, m = self._joint_index[joint], self._joint_index[f"{joint}_sea_motor"]
+            eff[i] = self._sea_k * (pos[m] - pos[i] - self.config.sea_zero_offset_rad[k])
+        stiffness, preload, reference = self._spring
+        for k, joint in enumerate(SPRING_JOINT_BOARDS):
+            i = self._joint_index[joint]
+            eff[i] = preload[k] - stiffness[k] * (pos[i] - reference[k])
+        return BackendSample(RobotState(self._clock(), pos, vel, eff), imu=self._imu())
+
+    def write(self, command: RobotCommand) -> None:
+        self._command = command
+
+    # --- safety API ---------------------------------------------------------------------------
+
+    def set_e_stop(self, active: bool) -> None:
+        """Latch (True) or release (False) the e-stop; the frame goes out at once."""
+        if active == self.e_stop_latched:
+            return
+        self.e_stop_latched = active
+        if active:
+            self.armed = False
+            _LOG.error("e-stop latched: e-stop frame sent to every board")
+        else:
+            _LOG.warning("e-stop released")
+        self._next_estop_s = -math.inf
+        self._release_until_s = self._clock() + RELEASE_WINDOW_S
+        if self._started and not self._stopped:
+            self._transmit(self._clock())
+
+    def set_enabled(self, enabled: bool) -> None:
+        """Request (True) or withdraw (False) enabling. True also clears every lost board's latch
+        and sends IDLE to boards in FAULT (the firmware latch); boards are enabled once all are
+        ready."""
+        self.enable_requested = enabled
+        if enabled:
+            for board in self.boards.values():
+                board.lost, board.lost_reason = False, ""
+                board.next_request_s = -math.inf
+        else:
+            self.armed = False
+
+    def wait_ready(self, timeout_s: float, step_s: float = 0.005) -> None:
+        """Advance until every board is ready (or enabled).
+
+        Raises:
+            CanTimeoutError: not all boards ready after ``timeout_s`` (names the missing ones).
+        """
+        deadline = self._clock() + timeout_s
+        while not all(b.ready for b in self.boards.values()):
+            if self._clock() >= deadline:
+                missing = {b.name: b.state or "silent" for b in self.boards.values() if not b.ready}
+                raise CanTimeoutError(f"boards not ready after {timeout_s} s: {missing}")
+            self.advance(step_s)
+            if not self.simulated:
+                time.sleep(step_s)
+
+    @property
+    def stale_boards(self) -> list[str]:
+        return [b.name for b in self.boards.values() if b.stale]
+
+    def board_active(self, board: str) -> bool:
+        """True if ``board``'s actuators get the commanded values (else zeros)."""
+        link = self.boards[board]
+        return (
+            self.armed
+            and not self.e_stop_latched
+            and not link.lost
+            and not link.stale
+            and link.state is BoardState.ENABLED
+        )
+
+    # --- receive ------------------------------------------------------------------------------
+
+    def _value(self, board: str, kind: str, signal: str) -> float:
+        return self._values.get((board, kind, signal), 0.0)
+
+    def _imu(self) -> ImuState | None:
+        parts = {}
+        for attr, (kind, signals) in IMU_SIGNALS.items():
+            keys = [(IMU_BOARD, kind, s) for s in signals]
+            if not all(k in self._values for k in keys):
+                return None
+            parts[attr] = np.array([self._values[k] for k in keys])
+        q = parts["orientation"]
+        norm = float(np.linalg.norm(q))
+        if norm < 0.5:  # not a rotation: the board sent no valid quaternion yet
+            return None
+        return ImuState(
+            self._clock(), q / norm, parts["angular_velocity"], parts["linear_acceleration"]
+        )
+
+    def _on_frame(self, decoded: Decoded, now: float) -> None:
+        link = self.boards.get(decoded.board)
+        if link is None:
+            return
+        if HOST in self.codec.message(decoded.board, decoded.kind).senders:
+            return  # another host's command frame: not ours to interpret
+        link.last_rx_s = now
+        kind, values = decoded.kind, decoded.values
+        if kind == "Heartbeat":
+            self._on_state(link, BoardState(values["State"]), Fault(values["Fault"]), now)
+            link.rx_errors_reported = int(values["RxErrors"])
+        elif kind == "FaultReport":
+            link.fault_reports += 1
+            link.last_fault_report = (
+                f"{values['Code']} on {values['Source']} after {values['Age']:.3f} s"
+            )
+            _LOG.error("board %s fault: %s", link.name, link.last_fault_report)
+            self._on_state(link, BoardState.FAULT, Fault(values["Code"]), now)
+        elif kind == "ConfigAck":
+            key = ConfigKey(values["Key"])
+            if abs(float(values["Value"]) - self._config_value(key)) <= 0.0015:
+                link.config_acked.add(key)
+            else:
+                _LOG.error(
+                    "board %s applied %s = %s s, not %s s",
+                    link.name,
+                    key,
+                    values["Value"],
+                    self._config_value(key),
+                )
+        else:
+            for signal, value in values.items():
+                self._values[(link.name, kind, signal)] = float(value)
+
+    def _on_state(self, link: BoardLink, state: BoardState, fault: Fault, now: float) -> None:
+        old = link.state
+        link.state, link.fault = state, fault
+        if state is old:
+            return
+        _LOG.info("board %s: %s -> %s (%s)", link.name, old, state, fault)
+        if state is BoardState.BOOT:
+            link.config_acked.clear()
+        if state is BoardState.FAULT:
+            self._lose(link, f"FAULT {fault}")
+        elif old is BoardState.ENABLED and state is not BoardState.ENABLED:
+            expected = self.e_stop_latched or not self.armed or self._stopped
+            if not expected:
+                self._lose(link, f"left ENABLED: {state}")
+
+    def _lose(self, link: BoardLink, reason: str) -> None:
+        if not link.lost:
+            link.lost, link.lost_reason = True, reason
+            _LOG.error("board %s lost (%s): actuators zero until re-enabled", link.name, reason)
+
+    def _config_value(self, key: ConfigKey) -> float:
+        if key is ConfigKey.HEARTBEAT_TIMEOUT:
+            return self.config.board_heartbeat_timeout_s
+        return self.config.board_setpoint_timeout_s
+
+    # --- supervise ----------------------------------------------------------------------------
+
+    def _supervise(self, now: float) -> None:
+        for link in self.boards.values():
+            stale = now - link.last_rx_s > self.config.rx_timeout_s
+            if stale and not link.stale:
+                link.stale_events += 1
+                _LOG.error(
+                    "board %s stale: no frame for %.3f s (> %.3f s); actuators zeroed",
+                    link.name,
+                    now - link.last_rx_s,
+                    self.config.rx_timeout_s,
+                )
+                if link.state is BoardState.ENABLED and self.armed:
+                    self._lose(link, f"stale for more than {self.config.rx_timeout_s} s")
+                link.state = None  # unknown until its next heartbeat: never act on an old one
+            elif not stale and link.stale and link.stale_events:
+                _LOG.warning("board %s heard again", link.name)
+            link.stale = stale
+        if (
+            self.enable_requested
+            and not self.armed
+            and not self.e_stop_latched
+            and all(b.ready for b in self.boards.values())
+        ):
+            self.armed = True
+            _LOG.warning("every board ready: enabling")
+
+    # --- transmit -----------------------------------------------------------------------------
+
+    def _send(self, board: str, kind: str, values: Mapping[str, Any]) -> None:
+        encoded = self.codec.encode(board, kind, values)
+        for clamp in encoded.clamps:
+            key = (clamp.message, clamp.signal)
+            if key not in self.clamps:
+                _LOG.warning(
+                    "clamped %s.%s: %s -> %s (DBC range)", *key, clamp.requested, clamp.applied
+                )
+            self.clamps[key] = self.clamps.get(key, 0) + 1
+            self._last_protocol_event_s = self._clock()
+        self.bus.send(encoded.arbitration_id, encoded.data, self._log_clock())
+
+    def _transmit(self, now: float) -> None:
+        if self.bus.health is BusHealth.BUS_OFF:
+            return
+        releasing = now < self._release_until_s and any(
+            b.state is BoardState.ESTOP for b in self.boards.values()
+        )
+        if (self.e_stop_latched or releasing) and now >= self._next_estop_s:
+            action = EStopAction.STOP if self.e_stop_latched else EStopAction.RELEASE
+            self._send(HOST, "EStop", {"Active": action})
+            self._next_estop_s = now + self._estop_period_s
+        for key, due in self._next_tx.items():
+            if now + 1e-9 < due:
+                continue
+            period = self._period[key]
+            self._next_tx[key] = due + period if now - due < period else now + period
+            board, kind = key
+            if board == HOST:
+                self._hb_counter = (self._hb_counter + 1) % 256
+                self._send(HOST, "Heartbeat", {"Counter": self._hb_counter})
+            else:
+                self._send(board, kind, self._setpoints(board, kind))
+        for link in self.boards.values():
+            self._request(link, now)
+
+    def _setpoints(self, board: str, kind: str) -> dict[str, float]:
+        active = self.board_active(board)
+        values = {}
+        for signal, joint, attr in self._commands[board][kind]:
+            if not active:
+                values[signal] = 0.0
+            elif joint in self._sea_index:
+                values[signal] = float(self._command.sea.effort[self._sea_index[joint]])
+            else:
+                values[signal] = float(getattr(self._command.module, attr)[self._cmd_index[joint]])
+        return values
+
+    def _request(self, link: BoardLink, now: float) -> None:
+        """State requests and configuration, at most once per REQUEST_INTERVAL_S per board."""
+        if link.stale or link.state is None or now < link.next_request_s:
+            return
+        period = REQUEST_INTERVAL_S
+        missing = [k for k in ConfigKey if k not in link.config_acked]
+        if missing:
+            for key in missing:
+                self._send(link.name, "ConfigSet", {"Key": key, "Value": self._config_value(key)})
+            link.next_request_s = now + period
+            return
+        request = None
+        if self.armed and not self.e_stop_latched and not link.lost:
+            if link.state is BoardState.READY:
+                request = Request.ENABLE
+        elif link.state is BoardState.ENABLED:
+            request = Request.IDLE
+        if link.state is BoardState.FAULT and not link.lost:
+            request = Request.IDLE  # after the explicit re-enable: clear the firmware latch
+        if request is not None:
+            self._send(link.name, "SetState", {"Request": request})
+            link.next_request_s = now + period
+
+    # --- diagnostics --------------------------------------------------------------------------
+
+    def diagnostics(self) -> list[Diagnostic]:
+        now = self._clock()
+        out = [self._bus_diagnostic(), self._protocol_diagnostic(now), self._safety_diagnostic()]
+        out += [self._board_diagnostic(link, now) for link in self.boards.values()]
+        return out
+
+    def _bus_diagnostic(self) -> Diagnostic:
+        cfg = self.config
+        if self.bus is None:
+            return Diagnostic(DIAG_PREFIX + "bus", Level.STALE, "not started")
+        s = self.bus.stats
+        level = {
+            BusHealth.ACTIVE: Level.OK,
+            BusHealth.ERROR_PASSIVE: Level.WARN,
+            BusHealth.BUS_OFF: Level.ERROR,
+            BusHealth.CLOSED: Level.STALE,
+        }[self.bus.health]
+        message = str(self.bus.health)
+        if self.bus.health is BusHealth.BUS_OFF:
+            message += f": re-opening at t = {self.bus.next_reopen_s:.3f} s"
+        if level is not Level.OK and self.bus.last_error:
+            message += f" ({self.bus.last_error})"
+        values = {k.name: str(getattr(s, k.name)) for k in fields(s)}
+        values |= {"backoff_s": f"{self.bus.backoff_s:.3f}", "last_error": self.bus.last_error}
+        return Diagnostic(
+            DIAG_PREFIX + "bus",
+            level,
+            message,
+            values,
+            f"{cfg.interface}:{cfg.channel}@{cfg.bitrate}",
+        )
+
+    def _protocol_diagnostic(self, now: float) -> Diagnostic:
+        st = self.codec.stats
+        recent = now - self._last_protocol_event_s <= PROTOCOL_WARN_HOLD_S
+        clamped = sum(self.clamps.values())
+        values = {k.name: str(getattr(st, k.name)) for k in fields(st)}
+        values |= {f"clamped.{m}.{s}": str(n) for (m, s), n in self.clamps.items()}
+        message = (
+            f"rejected {st.rejected} frame(s) (unknown id {st.unknown_id}, bad DLC {st.bad_dlc}, "
+            f"out of range {st.out_of_range}); clamped {clamped} command value(s)"
+        )
+        return Diagnostic(
+            DIAG_PREFIX + "protocol", Level.WARN if recent else Level.OK, message, values
+        )
+
+    def _safety_diagnostic(self) -> Diagnostic:
+        not_ready = [b.name for b in self.boards.values() if not b.ready and not b.lost]
+        lost = {b.name: b.lost_reason for b in self.boards.values() if b.lost}
+        if self.e_stop_latched:
+            level, message = Level.ERROR, "e-stop latched"
+        elif lost:
+            level, message = Level.ERROR, f"lost board(s) {lost}: zero until re-enabled"
+        elif self.armed:
+            level, message = Level.OK, "enabled"
+        elif not self.enable_requested:
+            level, message = Level.WARN, "disabled (enable to arm)"
+        else:
+            level, message = Level.WARN, f"waiting for board(s) {not_ready} to be ready"
+        return Diagnostic(
+            DIAG_PREFIX + "safety",
+            level,
+            message,
+            {
+                "e_stop": str(self.e_stop_latched),
+                "armed": str(self.armed),
+                "enable_requested": str(self.enable_requested),
+            },
+        )
+
+    def _board_diagnostic(self, link: BoardLink, now: float) -> Diagnostic:
+        age = now - link.last_rx_s
+        values = {
+            "state": str(link.state or "silent"),
+            "fault": str(link.fault),
+            "age_s": f"{age:.3f}" if math.isfinite(age) else "inf",
+            "stale_events": str(link.stale_events),
+            "lost": str(link.lost),
+            "fault_reports": str(link.fault_reports),
+            "last_fault_report": link.last_fault_report,
+            "board_rx_errors": str(link.rx_errors_reported),
+        }
+        if link.stale:
+            level, message = (
+                Level.STALE,
+                (f"stale: silent for {age:.3f} s" if math.isfinite(age) else "never heard"),
+            )
+        elif link.lost:
+            now_in = f"{link.state} {link.fault}" if link.fault is not Fault.NONE else link.state
+            message = f"{now_in}; lost ({link.lost_reason}): zero until re-enabled"
+            level = Level.ERROR
+        elif link.state is BoardState.FAULT:
+            level, message = Level.ERROR, f"FAULT {link.fault}"
+        elif link.state is BoardState.ENABLED or (link.ready and not self.armed):
+            level, message = Level.OK, str(link.state)
+        else:
+            level, message = Level.WARN, str(link.state)
+        return Diagnostic(
+            DIAG_PREFIX + f"board {link.name}", level, message, values, f"can node {link.node_id}"
+        )

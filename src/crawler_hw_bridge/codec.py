@@ -1,0 +1,411 @@
+"""The CAN protocol as data: encode/decode the frames of ``config/omnicrawler.dbc`` with cantools.
+
+Pure (no bus, no clock). Every number of the protocol — ids, layouts, scaling, units, ranges,
+enumerations and cycle times — comes from the DBC; this module only applies it:
+
+- 11-bit ids are ``node_id << 5 | cmd_id`` (ODrive CANSimple style). The DBC describes the
+  default wiring; :class:`Codec` can re-base a board on another node id (``node_ids``), keeping
+  the DBC's layout and command id.
+- Encoding clamps each signal to its DBC range (non-finite values become the safe 0) and reports
+  every clamp; values are quantised by the DBC scaling (encoder counts for positions).
+- Decoding counts and ignores unknown ids, wrong DLCs, remote/error/extended frames and payloads
+  whose values fall outside the DBC range or enumeration; it never raises on bus input.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+from pathlib import Path
+
+import cantools
+from cantools.database.can import Message
+
+from crawler_hw_bridge.errors import CanInitError
+
+DBC_FILE = "omnicrawler.dbc"
+HOST = "Host"
+CMD_BITS = 5
+MAX_NODE_ID = (1 << (11 - CMD_BITS)) - 1
+
+
+class BoardState(StrEnum):
+    """Board state machine (signal ``State`` of ``*_Heartbeat``)."""
+
+    BOOT = "BOOT"
+    READY = "READY"
+    ENABLED = "ENABLED"
+    FAULT = "FAULT"
+    ESTOP = "ESTOP"
+
+
+class Fault(StrEnum):
+    """Fault codes (``Heartbeat.Fault``, ``FaultReport.Code``)."""
+
+    NONE = "NONE"
+    HEARTBEAT_TIMEOUT = "HEARTBEAT_TIMEOUT"
+    SETPOINT_TIMEOUT = "SETPOINT_TIMEOUT"
+    OVERCURRENT = "OVERCURRENT"
+    ENCODER = "ENCODER"
+    OVERTEMPERATURE = "OVERTEMPERATURE"
+    INTERNAL = "INTERNAL"
+
+
+class Request(StrEnum):
+    """``SetState.Request``: IDLE switches the actuators off and clears a latched FAULT."""
+
+    IDLE = "IDLE"
+    ENABLE = "ENABLE"
+
+
+class EStopAction(StrEnum):
+    """``Host_EStop.Active``."""
+
+    RELEASE = "RELEASE"
+    STOP = "STOP"
+
+
+class ConfigKey(StrEnum):
+    """``ConfigSet.Key`` / ``ConfigAck.Key``: board parameters the host sets at start-up (s)."""
+
+    HEARTBEAT_TIMEOUT = "HEARTBEAT_TIMEOUT"
+    SETPOINT_TIMEOUT = "SETPOINT_TIMEOUT"
+
+
+#: Enumerated signals and the names the code relies on (checked against the DBC on load).
+_ENUMS: dict[str, type[StrEnum]] = {
+    "State": BoardState,
+    "Fault": Fault,
+    "Code": Fault,
+    "Request": Request,
+    "Active": EStopAction,
+    "Key": ConfigKey,
+}
+
+
+@dataclass(frozen=True)
+class Clamp:
+    """One signal value that did not fit the DBC range and was replaced (units of the DBC)."""
+
+    message: str
+    signal: str
+    requested: float
+    applied: float
+
+
+@dataclass(frozen=True)
+class Encoded:
+    """A frame ready to send and the clamps applied while encoding it."""
+
+    arbitration_id: int
+    data: bytes
+    clamps: tuple[Clamp, ...] = ()
+
+
+@dataclass(frozen=True)
+class Decoded:
+    """A valid frame: sender/recipient board (``Host`` for broadcasts), kind and SI values.
+
+    Enumerated signals decode to their DBC choice name (a ``str``), the others to ``float``.
+    """
+
+    board: str
+    kind: str
+    values: dict[str, float | str]
+
+
+@dataclass
+class CodecStats:
+    """Counters of what the codec saw (monotonic)."""
+
+    encoded: int = 0
+    decoded: int = 0
+    clamped: int = 0
+    unknown_id: int = 0
+    bad_dlc: int = 0
+    out_of_range: int = 0
+    not_data: int = 0  # remote, error or extended-id frames
+
+    @property
+    def rejected(self) -> int:
+        return self.unknown_id + self.bad_dlc + self.out_of_range + self.not_data
+
+
+@dataclass(frozen=True)
+class _Entry:
+    board: str
+    kind: str
+    message: Message
+    arbitration_id: int
+    enums: dict[str, dict[int, str]] = field(default_factory=dict)  # signal -> raw -> name
+    enum_raw: dict[str, dict[str, int]] = field(default_factory=dict)  # signal -> name -> raw
+
+
+def default_dbc_path() -> Path:
+    """``omnicrawler.dbc`` in the installed/source configuration directory."""
+    from crawler_control.config import resolve_config
+
+    return resolve_config(DBC_FILE)
+
+
+class Codec:
+    """Encode/decode the DBC's frames by ``(board, kind)``.
+
+    Args:
+        db: the loaded DBC.
+        node_ids: optional board -> node id override (1..63); missing boards keep the DBC id.
+
+    Raises:
+        CanInitError: the DBC is inconsistent (id scheme, duplicate ids, missing enumeration
+            names) or ``node_ids`` names an unknown board or an invalid/duplicate id.
+    """
+
+    def __init__(self, db: cantools.database.Database, node_ids: Mapping[str, int] | None = None):
+        self.db = db
+        self.stats = CodecStats()
+        self.bitrate = int(db.dbc.attributes["Baudrate"].value) if db.dbc else 1_000_000
+        dbc_ids = {
+            node.name: int(node.dbc.attributes["NodeId"].value)
+            for node in db.nodes
+            if node.name != HOST
+        }
+        overrides = dict(node_ids or {})
+        unknown = sorted(set(overrides) - set(dbc_ids))
+        if unknown:
+            raise CanInitError(f"node_ids: unknown board(s) {unknown}; valid: {sorted(dbc_ids)}")
+        self.node_ids = {b: int(overrides.get(b, n)) for b, n in dbc_ids.items()}
+        bad = {b: n for b, n in self.node_ids.items() if not 1 <= n <= MAX_NODE_ID}
+        if bad:
+            raise CanInitError(f"node_ids: {bad} outside 1..{MAX_NODE_ID} (0 is the host)")
+        if len(set(self.node_ids.values())) != len(self.node_ids):
+            raise CanInitError(f"node_ids: duplicate node ids {self.node_ids}")
+        self.boards: tuple[str, ...] = tuple(sorted(self.node_ids, key=self.node_ids.get))
+        self._by_name: dict[tuple[str, str], _Entry] = {}
+        self._by_id: dict[int, _Entry] = {}
+        for message in db.messages:
+            entry = self._entry(message, dbc_ids)
+            if entry.arbitration_id in self._by_id:
+                other = self._by_id[entry.arbitration_id].message.name
+                raise CanInitError(
+                    f"{message.name} and {other} share id 0x{entry.arbitration_id:03x}"
+                )
+            self._by_id[entry.arbitration_id] = entry
+            self._by_name[(entry.board, entry.kind)] = entry
+
+    def _entry(self, message: Message, dbc_ids: dict[str, int]) -> _Entry:
+        board, _, kind = message.name.partition("_")
+        for candidate in dbc_ids:
+            if message.name.startswith(candidate + "_"):
+                board, kind = candidate, message.name[len(candidate) + 1 :]
+        if message.is_extended_frame or message.frame_id > 0x7FF:
+            raise CanInitError(f"{message.name}: not an 11-bit id")
+        cmd_id = message.frame_id & ((1 << CMD_BITS) - 1)
+        if board == HOST:
+            if message.frame_id >> CMD_BITS != 0:
+                raise CanInitError(f"{message.name}: host broadcasts must use node id 0")
+            arbitration_id = message.frame_id
+        elif board in dbc_ids:
+            if message.frame_id >> CMD_BITS != dbc_ids[board]:
+                raise CanInitError(
+                    f"{message.name}: id 0x{message.frame_id:03x} is not NodeId "
+                    f"{dbc_ids[board]} << {CMD_BITS} | cmd"
+                )
+            arbitration_id = self.node_ids[board] << CMD_BITS | cmd_id
+        else:
+            raise CanInitError(f"{message.name}: name must start with a board or {HOST}")
+        enums, enum_raw = {}, {}
+        for sig in message.signals:
+            if sig.choices:
+                enums[sig.name] = {int(k): str(v) for k, v in sig.choices.items()}
+                enum_raw[sig.name] = {v: k for k, v in enums[sig.name].items()}
+                required = set(_ENUMS.get(sig.name, ()))
+                missing = sorted(required - set(enum_raw[sig.name]))
+                if missing:
+                    raise CanInitError(f"{message.name}.{sig.name}: DBC lacks choices {missing}")
+        return _Entry(board, kind, message, arbitration_id, enums, enum_raw)
+
+    @classmethod
+    def from_file(
+        cls, path: str | Path | None = None, node_ids: Mapping[str, int] | None = None
+    ) -> Codec:
+        """Load a DBC (default: the installed ``omnicrawler.dbc``).
+
+        Raises:
+            CanInitError: the file is missing, unparsable or inconsistent.
+        """
+        try:
+            resolved = default_dbc_path() if path is None else Path(path)
+            db = cantools.database.load_file(str(resolved), database_format="dbc")
+        except (OSError, cantools.database.UnsupportedDatabaseFormatError) as exc:
+            raise CanInitError(f"cannot load DBC {path or DBC_FILE}: {exc}") from exc
+        return cls(db, node_ids)
+
+    # --- lookup -------------------------------------------------------------------------------
+
+    def has(self, board: str, kind: str) -> bool:
+        return (board, kind) in self._by_name
+
+    def message(self, board: str, kind: str) -> Message:
+        """The DBC message of ``board``'s ``kind`` frame. Raises KeyError if there is none."""
+        return self._by_name[(board, kind)].message
+
+    def arbitration_id(self, board: str, kind: str) -> int:
+        return self._by_name[(board, kind)].arbitration_id
+
+    def kinds(self, board: str) -> tuple[str, ...]:
+        return tuple(k for (b, k) in self._by_name if b == board)
+
+    def cycle_time_s(self, board: str, kind: str) -> float | None:
+        """The DBC's GenMsgCycleTime in s (None for event frames)."""
+        ms = self._by_name[(board, kind)].message.cycle_time
+        return ms / 1000.0 if ms else None
+
+    def cyclic(self, sender: str) -> list[tuple[str, str, float]]:
+        """``(board, kind, period_s)`` of every cyclic frame ``sender`` transmits (``Host`` or a
+        board name), from the DBC's GenMsgSendType/GenMsgCycleTime."""
+        return [
+            (e.board, e.kind, e.message.cycle_time / 1000.0)
+            for e in self._by_id.values()
+            if sender in e.message.senders
+            and e.message.send_type == "Cyclic"
+            and e.message.cycle_time
+        ]
+
+    def signal_range(self, board: str, kind: str, signal: str) -> tuple[float, float]:
+        sig = self.message(board, kind).get_signal_by_name(signal)
+        return float(sig.minimum), float(sig.maximum)
+
+    # --- encode / decode ----------------------------------------------------------------------
+
+    def encode(self, board: str, kind: str, values: Mapping[str, float | str]) -> Encoded:
+        """Encode one frame from SI values (enumerations by choice name).
+
+        Raises:
+            KeyError: unknown ``(board, kind)`` or a missing/extra signal (a programming error).
+        """
+        entry = self._by_name[(board, kind)]
+        message = entry.message
+        names = {s.name for s in message.signals}
+        if set(values) != names:
+            raise KeyError(
+                f"{message.name}: signals {sorted(values)} given, expected {sorted(names)}"
+            )
+        raw_values: dict[str, float] = {}
+        clamps: list[Clamp] = []
+        for sig in message.signals:
+            value = values[sig.name]
+            if sig.name in entry.enum_raw:
+                raw_values[sig.name] = entry.enum_raw[sig.name][str(value)]
+                continue
+            value = float(value)
+            lo, hi = float(sig.minimum), float(sig.maximum)
+            applied = min(max(value, lo), hi) if math.isfinite(value) else min(max(0.0, lo), hi)
+            if applied != value:
+                clamps.append(Clamp(message.name, sig.name, value, applied))
+            raw_values[sig.name] = applied
+        data = message.encode(raw_values, scaling=True, padding=False, strict=False)
+        self.stats.encoded += 1
+        self.stats.clamped += len(clamps)
+        return Encoded(entry.arbitration_id, bytes(data), tuple(clamps))
+
+    def decode(
+        self,
+        arbitration_id: int,
+        data: bytes | bytearray,
+        *,
+        is_extended_id: bool = False,
+        is_remote_frame: bool = False,
+        is_error_frame: bool = False,
+    ) -> Decoded | None:
+        """The frame's values, or None (counted in :attr:`stats`) if it is not a valid frame."""
+        if is_extended_id or is_remote_frame or is_error_frame:
+            self.stats.not_data += 1
+            return None
+        entry = self._by_id.get(arbitration_id)
+        if entry is None:
+            self.stats.unknown_id += 1
+            return None
+        message = entry.message
+        if len(data) != message.length:
+            self.stats.bad_dlc += 1
+            return None
+        decoded = message.decode(bytes(data), decode_choices=False, scaling=True)
+        values: dict[str, float | str] = {}
+        for sig in message.signals:
+            raw = decoded[sig.name]
+            if sig.name in entry.enums:
+                name = entry.enums[sig.name].get(int(raw))
+                if name is None:
+                    self.stats.out_of_range += 1
+                    return None
+                values[sig.name] = name
+                continue
+            value = float(raw)
+            tol = 0.5 * abs(sig.scale)
+            if not sig.minimum - tol <= value <= sig.maximum + tol:
+                self.stats.out_of_range += 1
+                return None
+            values[sig.name] = value
+        self.stats.decoded += 1
+        return Decoded(entry.board, entry.kind, values)
+
+
+# --- bus load ---------------------------------------------------------------------------------
+
+#: Bits of a classic CAN 2.0A frame outside the data field: SOF 1, id 11, RTR 1, IDE 1, r0 1,
+#: DLC 4, CRC 15, CRC delimiter 1, ACK slot 1, ACK delimiter 1, EOF 7, intermission 3.
+FRAME_OVERHEAD_BITS = 47
+#: Bits exposed to stuffing (SOF .. CRC) beyond the data field.
+STUFFED_REGION_BITS = 34
+
+
+def frame_bits(dlc: int, worst_case_stuffing: bool = True) -> int:
+    """Bits on the wire of an 11-bit data frame with ``dlc`` bytes.
+
+    Worst case: one stuff bit after every 4 bits following the first 5 equal bits of the
+    stuffed region, floor((34 + 8·dlc − 1) / 4) (Davis et al., 2007).
+    """
+    if not 0 <= dlc <= 8:
+        raise ValueError(f"dlc {dlc} not in 0..8")
+    bits = FRAME_OVERHEAD_BITS + 8 * dlc
+    if worst_case_stuffing:
+        bits += (STUFFED_REGION_BITS + 8 * dlc - 1) // 4
+    return bits
+
+
+@dataclass(frozen=True)
+class LoadLine:
+    """One periodic frame's share of the bus."""
+
+    message: str
+    dlc: int
+    rate_hz: float
+    bits_per_frame: int
+
+    @property
+    def bits_per_s(self) -> float:
+        return self.rate_hz * self.bits_per_frame
+
+
+def schedule(codec: Codec, worst_case_stuffing: bool = True) -> list[LoadLine]:
+    """Every frame that repeats on the bus (send type Cyclic or IfActive) at its DBC rate."""
+    lines = []
+    for entry in codec._by_id.values():
+        msg = entry.message
+        if msg.send_type in ("Cyclic", "IfActive") and msg.cycle_time:
+            lines.append(
+                LoadLine(
+                    msg.name,
+                    msg.length,
+                    1000.0 / msg.cycle_time,
+                    frame_bits(msg.length, worst_case_stuffing),
+                )
+            )
+    return sorted(lines, key=lambda line: line.message)
+
+
+def bus_load(lines: Iterable[LoadLine], bitrate: float) -> float:
+    """Fraction of the bus the lines occupy (0..1+) at ``bitrate`` bit/s."""
+    return sum(line.bits_per_s for line in lines) / bitrate

@@ -1,0 +1,416 @@
+"""CanBackend against the firmware emulator: safety rules and every fault-injection hook.
+
+The plant is the EchoPlant of can_rig.py (commands in, integrated positions out — not physics):
+these tests are about what crosses the bus and when.
+"""
+
+import math
+
+import can
+import numpy as np
+import pytest
+
+from can_rig import Rig
+from crawler_hw_bridge.bus import BusHealth
+from crawler_hw_bridge.codec import BoardState, ConfigKey, Decoded, Fault
+from crawler_hw_bridge.emulator import EmulatedBoard
+from crawler_hw_bridge.wiring import BOARDS, torque_constants
+from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaCommand
+from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS
+
+MOVE = RobotCommand(
+    ModuleCommand(velocity=np.full(len(MODULE_ACTUATORS), 2.0)),
+    SeaCommand(effort=np.array([0.3, -0.2])),
+)
+J = {n: i for i, n in enumerate(ALL_JOINTS)}
+
+
+@pytest.fixture
+def rig():
+    r = Rig()
+    r.command = MOVE
+    yield r
+    r.close()
+
+
+def _diag(rig, suffix):
+    return next(d for d in rig.backend.diagnostics() if d.name.endswith(suffix))
+
+
+def _plant_velocity(rig, joint):
+    return rig.plant.commands[-1][1].module.velocity[MODULE_ACTUATORS.index(joint)]
+
+
+# --- start-up ---------------------------------------------------------------------------------
+
+
+def test_boards_are_configured_then_enabled_and_commands_reach_the_plant(rig):
+    rig.run(0.3)
+    assert set(rig.states().values()) == {BoardState.ENABLED}
+    for board in rig.emulator.boards.values():  # the host's watchdog settings were applied
+        assert board.config[ConfigKey.HEARTBEAT_TIMEOUT] == pytest.approx(0.3)
+        assert board.config[ConfigKey.SETPOINT_TIMEOUT] == pytest.approx(0.1)
+    last = rig.plant.commands[-1][1]
+    assert np.allclose(last.module.velocity, 2.0) and np.allclose(last.sea.effort, [0.3, -0.2])
+    state = rig.backend.read().state
+    assert state.position[J["m1_drive_left"]] == pytest.approx(
+        rig.plant.position[J["m1_drive_left"]], abs=0.025
+    )  # 10 ms feedback cycle at 2 rad/s
+    assert state.effort[J["j2_sea_motor"]] == pytest.approx(0.3, abs=5e-4)
+    assert all(d.level is Level.OK for d in rig.backend.diagnostics())
+
+
+def test_host_heartbeat_goes_out_every_100_ms_with_a_rolling_counter(rig):
+    rig.run(1.0)
+    beats = rig.seen("Host", "Heartbeat")
+    times = np.array([t for t, _ in beats])
+    assert len(beats) == 10
+    assert np.allclose(np.diff(times), 0.1, atol=0.006)
+    counters = [int(v["Counter"]) for _, v in beats]
+    assert counters == list(range(1, 11))
+
+
+def test_no_board_is_enabled_before_every_board_reported_ready():
+    rig = Rig()
+    try:
+        rig.command = MOVE
+        rig.emulator.drop_board("SEA_J3")
+        rig.run(0.5)
+        assert rig.states()["SEA_J3"] is BoardState.READY  # alive but off the bus
+        assert all(s is BoardState.READY for b, s in rig.states().items() if b != "SEA_J3")
+        assert not rig.seen("M1", "SetState") and not rig.backend.armed
+        assert all(np.all(c.module.velocity == 0) for _, c in rig.plant.commands)
+        assert "SEA_J3" in _diag(rig, "safety").message
+        rig.emulator.drop_board("SEA_J3", False)
+        rig.run(0.2)
+        assert set(rig.states().values()) == {BoardState.ENABLED}
+        assert _plant_velocity(rig, "m1_drive_left") == 2.0
+    finally:
+        rig.close()
+
+
+# --- staleness --------------------------------------------------------------------------------
+
+
+def test_a_silent_board_goes_stale_its_actuators_zeroed_and_it_stays_off_until_re_enabled(rig):
+    rig.run(0.3)
+    t_drop = rig.plant.t
+    rig.emulator.drop_board("M2")
+    rig.run(0.2)
+    link = rig.backend.boards["M2"]
+    assert link.stale and link.lost and rig.backend.stale_boards == ["M2"]
+    diag = _diag(rig, "board M2")
+    assert diag.level is Level.STALE and "stale" in diag.message
+    assert _diag(rig, "safety").level is Level.ERROR
+    m2_cmds = [v for t, v in rig.seen("M2", "DriveCmd", since=t_drop + 0.06)]
+    assert m2_cmds and all(v["VelLeft"] == 0.0 for v in m2_cmds)  # zero, sent anyway
+    m1_cmds = [v for t, v in rig.seen("M1", "DriveCmd", since=t_drop + 0.06)]
+    assert all(v["VelLeft"] == 2.0 for v in m1_cmds)  # the other boards carry on
+    held = rig.backend.read().state.position[J["m2_drive_left"]]
+    rig.run(0.1)
+    assert rig.backend.read().state.position[J["m2_drive_left"]] == held  # last value kept
+    # back on the bus: its firmware watchdog had latched; it stays off until re-enabled
+    rig.emulator.drop_board("M2", False)
+    rig.run(0.3)
+    assert rig.states()["M2"] is BoardState.FAULT and not link.stale
+    assert rig.emulator.boards["M2"].fault is Fault.SETPOINT_TIMEOUT  # 0.1 s, before heartbeat
+    assert "FAULT" in _diag(rig, "board M2").message
+    assert _plant_velocity(rig, "m2_drive_left") == 0.0
+    rig.backend.set_enabled(True)
+    rig.run(0.2)
+    assert rig.states()["M2"] is BoardState.ENABLED and not link.lost
+    assert _plant_velocity(rig, "m2_drive_left") == 2.0
+
+
+def test_board_reboot_is_reconfigured_and_needs_re_enable(rig):
+    rig.run(0.3)
+    board = rig.emulator.boards["M3"]
+    rig.emulator.boards["M3"] = EmulatedBoard(
+        "M3",
+        rig.emulator.codec,
+        torque_constants(),
+        rig.plant.t,
+        boot_time_s=0.05,
+        heartbeat_timeout_s=1.0,
+        setpoint_timeout_s=1.0,
+    )
+    rig.run(0.3)
+    new = rig.emulator.boards["M3"]
+    assert new.config[ConfigKey.HEARTBEAT_TIMEOUT] == pytest.approx(0.3)  # re-sent after BOOT
+    assert new.state is BoardState.READY and rig.backend.boards["M3"].lost
+    assert board is not new
+    rig.backend.set_enabled(True)
+    rig.run(0.1)
+    assert new.state is BoardState.ENABLED
+
+
+# --- e-stop -----------------------------------------------------------------------------------
+
+
+def test_e_stop_frame_at_once_repeated_while_latched_and_released_by_reset(rig):
+    rig.run(0.3)
+    t0 = rig.plant.t
+    rig.backend.set_e_stop(True)
+    first = rig.seen("Host", "EStop", since=t0 - 1e-9)
+    assert first and first[0][1]["Active"] == "STOP" and first[0][0] == pytest.approx(t0)
+    rig.run(0.5)
+    stops = [t for t, v in rig.seen("Host", "EStop", since=t0 - 1e-9) if v["Active"] == "STOP"]
+    assert len(stops) == 5 and np.allclose(np.diff(stops), 0.1, atol=0.006)
+    assert set(rig.states().values()) == {BoardState.ESTOP}
+    assert np.all(rig.plant.commands[-1][1].module.velocity == 0)
+    assert np.all(rig.plant.commands[-1][1].sea.effort == 0)
+    assert _diag(rig, "safety").level is Level.ERROR
+    rig.backend.set_e_stop(False)
+    rig.run(0.2)
+    assert rig.seen("Host", "EStop", since=t0 + 0.5)[0][1]["Active"] == "RELEASE"
+    assert set(rig.states().values()) == {BoardState.ENABLED}
+    assert _plant_velocity(rig, "m3_roll") == 2.0
+
+
+def test_stop_sends_the_e_stop_frame(rig):
+    rig.run(0.3)
+    rig.backend.stop()
+    rig.emulator.receive_pending()
+    assert rig.seen("Host", "EStop")[-1][1]["Active"] == "STOP"
+    assert set(rig.states().values()) == {BoardState.ESTOP}
+    rig.backend.stop()  # idempotent
+
+
+def test_a_new_session_releases_boards_left_in_e_stop_but_never_an_external_e_stop(rig):
+    rig.run(0.3)
+    rig.backend.stop()
+    rig.emulator.receive_pending()
+    from crawler_hw_bridge.backend import CanBackend
+
+    rig.backend = CanBackend(  # a new host session on the same (e-stopped) boards
+        rig.backend.config, open_bus=rig.emulator.host_bus_opener(), clock=rig.plant.now_s
+    )
+    rig.backend.start()
+    rig.run(0.3)
+    assert set(rig.states().values()) == {BoardState.ENABLED}
+    rig.run(1.0)  # outside the release window an e-stop from elsewhere on the bus holds
+    other = can.Bus(interface="virtual", channel=rig.channel)
+    try:
+        other.send(can.Message(arbitration_id=0, data=b"\x01", is_extended_id=False))
+        rig.run(0.5)
+        assert set(rig.states().values()) == {BoardState.ESTOP}
+        assert all(link.lost for link in rig.backend.boards.values())
+    finally:
+        other.shutdown()
+
+
+# --- commands and bad frames ------------------------------------------------------------------
+
+
+def test_commands_outside_the_dbc_ranges_are_clamped_and_reported(rig):
+    rig.command = RobotCommand(
+        ModuleCommand(velocity=np.full(9, 50.0), effort=np.full(9, -3.0)),
+        SeaCommand(effort=np.array([5.0, -5.0])),
+    )
+    rig.run(0.3)
+    last = rig.plant.commands[-1][1]
+    assert np.allclose(last.module.velocity[:6], 12.0) and np.allclose(
+        last.module.velocity[6:], 3.62
+    )
+    assert np.allclose(last.module.effort[:6], -1.0) and np.allclose(last.module.effort[6:], -0.245)
+    assert np.allclose(last.sea.effort, [1.0, -1.0])
+    clamps = rig.backend.clamps
+    assert clamps[("M1_DriveCmd", "VelLeft")] > 10 and clamps[("SEA_J3_SeaCmd", "Torque")] > 10
+    diag = _diag(rig, "protocol")
+    assert diag.level is Level.WARN and diag.values["clamped.M1_DriveCmd.VelLeft"] != "0"
+
+
+def test_unknown_ids_and_wrong_dlc_on_the_bus_are_counted_and_ignored(rig):
+    rig.run(0.3)
+    other = can.Bus(interface="virtual", channel=rig.channel)
+    hb = rig.backend.codec.arbitration_id("M1", "Heartbeat")
+    try:
+        for arbitration_id, data in [
+            (0x7FF, b"\x00" * 8),
+            (0x3E1, b"\x01"),
+            (hb, b"\x04\x00"),
+            (hb, b"\x04\x00\x00\x00\x00"),
+        ]:
+            other.send(can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False))
+        rig.run(0.1)
+    finally:
+        other.shutdown()
+    stats = rig.backend.codec.stats
+    assert (stats.unknown_id, stats.bad_dlc) == (2, 2)
+    assert (
+        rig.backend.boards["M1"].state is BoardState.ENABLED
+    )  # the bad heartbeats changed nothing
+    assert _diag(rig, "protocol").level is Level.WARN
+    assert rig.emulator.boards["M1"].rx_errors == 2  # the board saw the bad frames too
+
+
+# --- the firmware watchdog --------------------------------------------------------------------
+
+
+def _board(**kw):
+    args = {"boot_time_s": 0.05, "heartbeat_timeout_s": 0.3, "setpoint_timeout_s": 0.1} | kw
+    from crawler_hw_bridge.codec import Codec
+
+    return EmulatedBoard("SEA_J2", Codec.from_file(), torque_constants(), 0.0, **args)
+
+
+def _frame(kind, **values):
+    return Decoded("SEA_J2" if kind not in ("Heartbeat", "EStop") else "Host", kind, values)
+
+
+def _enable(board, t):
+    board.receive(_frame("Heartbeat", Counter=1), t)
+    board.tick(t)
+    board.receive(_frame("SetState", Request="ENABLE"), t)
+    assert board.state is BoardState.ENABLED
+
+
+@pytest.mark.parametrize(
+    ("feed_heartbeat", "feed_setpoint", "fault", "trip_s"),
+    [(False, True, Fault.HEARTBEAT_TIMEOUT, 0.3), (True, False, Fault.SETPOINT_TIMEOUT, 0.1)],
+)
+def test_watchdog_trips_and_latches_until_an_explicit_idle(
+    feed_heartbeat, feed_setpoint, fault, trip_s
+):
+    board = _board()
+    _enable(board, 0.1)
+    reports, t, tripped_at = [], 0.1, None
+    while t < 1.0:
+        t = round(t + 0.005, 6)
+        if feed_heartbeat:
+            board.receive(_frame("Heartbeat", Counter=2), t)
+        if feed_setpoint:
+            board.receive(_frame("SeaCmd", Torque=0.5), t)
+        reports += board.tick(t)
+        if reports and tripped_at is None:
+            tripped_at = t
+    assert board.fault is fault and len(reports) == 1  # reported once, on entry
+    assert reports[0][0] == "FaultReport" and reports[0][1]["Code"] is fault
+    assert tripped_at - 0.1 == pytest.approx(trip_s, abs=0.006)
+    assert board.outputs()["j2_sea_motor"]["effort"] == 0.0
+    # everything resumes: still latched; ENABLE alone does not clear it
+    for _ in range(5):
+        t += 0.005
+        board.receive(_frame("Heartbeat", Counter=3), t)
+        board.receive(_frame("SeaCmd", Torque=0.5), t)
+        board.receive(_frame("SetState", Request="ENABLE"), t)
+        board.tick(t)
+    assert board.state is BoardState.FAULT and board.outputs()["j2_sea_motor"]["effort"] == 0.0
+    board.receive(_frame("SetState", Request="IDLE"), t)
+    assert board.state is BoardState.READY and board.fault is Fault.NONE
+    board.receive(_frame("SetState", Request="ENABLE"), t)
+    board.receive(_frame("SeaCmd", Torque=0.5), t)
+    assert board.state is BoardState.ENABLED
+    assert board.outputs()["j2_sea_motor"]["effort"] == 0.5
+
+
+def test_a_board_refuses_enable_without_a_fresh_host_heartbeat_and_during_boot():
+    board = _board()
+    board.receive(_frame("SetState", Request="ENABLE"), 0.01)
+    assert board.state is BoardState.BOOT
+    board.tick(0.06)
+    board.receive(_frame("SetState", Request="ENABLE"), 0.06)
+    assert board.state is BoardState.READY  # never heard the host
+    board.receive(_frame("EStop", Active="STOP"), 0.07)
+    board.receive(_frame("Heartbeat", Counter=1), 0.07)
+    board.receive(_frame("SetState", Request="ENABLE"), 0.07)
+    assert board.state is BoardState.ESTOP
+    board.receive(_frame("EStop", Active="RELEASE"), 0.08)
+    assert board.state is BoardState.READY
+
+
+def test_host_silence_trips_every_board_and_the_host_sees_the_latched_faults(rig):
+    rig.run(0.3)
+    rig.run(0.2, host=False)
+    assert {b.fault for b in rig.emulator.boards.values()} == {Fault.SETPOINT_TIMEOUT}
+    assert all(np.all(c.module.velocity == 0) for _, c in rig.plant.commands[-10:])
+    rig.run(0.2)
+    assert set(rig.states().values()) == {BoardState.FAULT}
+    assert all(link.lost for link in rig.backend.boards.values())
+    assert all(link.fault_reports == 1 for link in rig.backend.boards.values())
+    rig.backend.set_enabled(True)
+    rig.run(0.2)
+    assert set(rig.states().values()) == {BoardState.ENABLED}
+
+
+# --- fault injection --------------------------------------------------------------------------
+
+
+def test_delayed_frames_lag_the_plant_and_a_long_delay_goes_stale(rig):
+    rig.run(0.3)
+    rig.emulator.delay_frames("M1", 0.03)
+    rig.run(0.3)
+    assert not rig.backend.boards["M1"].stale  # 30 ms < rx_timeout 50 ms
+    lag = (
+        rig.plant.position[J["m1_drive_left"]]
+        - rig.backend.read().state.position[J["m1_drive_left"]]
+    )
+    assert 2.0 * 0.029 <= lag <= 2.0 * 0.045  # 2 rad/s × (delay + up to one 10 ms cycle)
+    rig.emulator.delay_frames("M1", 0.2)
+    rig.run(0.4)
+    assert rig.backend.boards["M1"].stale_events == 1 and rig.backend.boards["M1"].lost
+    assert rig.emulator.stats.delayed > 0
+
+
+def test_corrupted_payloads_are_rejected_and_total_corruption_goes_stale(rig):
+    rig.run(0.3)
+    rig.emulator.corrupt_payloads("SEA_J2", 0.5)
+    rig.run(0.5)
+    stats = rig.backend.codec.stats
+    assert stats.bad_dlc + stats.out_of_range + stats.unknown_id > 20
+    state = rig.backend.read().state
+    assert np.all(np.isfinite(state.position)) and np.all(np.isfinite(state.effort))
+    assert _diag(rig, "protocol").level is Level.WARN
+    rig.emulator.corrupt_payloads("SEA_J2", 1.0)
+    rig.run(0.2)
+    assert rig.backend.boards["SEA_J2"].stale
+    assert rig.emulator.stats.corrupted > 0
+
+
+def test_a_flood_of_unknown_frames_is_counted_and_the_boards_stay_fresh(rig):
+    rig.run(0.3)
+    rig.emulator.flood(20_000.0, 0.5)
+    rig.run(0.6)
+    assert rig.backend.codec.stats.unknown_id == rig.emulator.stats.flood >= 9_900
+    assert rig.backend.stale_boards == [] and set(rig.states().values()) == {BoardState.ENABLED}
+    assert rig.backend.read().state.position[J["m2_roll"]] == pytest.approx(
+        rig.plant.position[J["m2_roll"]], abs=0.025
+    )
+
+
+def test_forced_bus_off_is_detected_reported_and_recovered_with_backoff(rig):
+    rig.run(0.3)
+    t0 = rig.plant.t
+    rig.emulator.force_bus_off(0.5)
+    rig.run(0.05)
+    bus = rig.backend.bus
+    assert bus.health is BusHealth.BUS_OFF
+    assert _diag(rig, "bus").level is Level.ERROR and "BUS_OFF" in _diag(rig, "bus").message
+    attempts = []
+    while rig.plant.t < t0 + 2.0:
+        before = bus.stats.reopen_attempts
+        rig.run(0.005)
+        if bus.stats.reopen_attempts > before:
+            attempts.append(rig.plant.t - t0)
+    assert bus.health is BusHealth.ACTIVE and bus.stats.bus_off_events >= 2
+    gaps = np.diff(attempts)
+    assert attempts[0] == pytest.approx(0.1, abs=0.011)
+    assert np.all(gaps[1:] >= 1.9 * gaps[:-1] - 0.011)  # back-off doubles while it fails
+    assert attempts[-1] >= 0.5  # it was re-opened after the fault was over
+    # the boards lost the host for > 0.1 s: latched SETPOINT_TIMEOUT, zero until re-enabled
+    assert set(rig.states().values()) == {BoardState.FAULT}
+    assert all(link.lost for link in rig.backend.boards.values())
+    rig.backend.set_enabled(True)
+    rig.run(0.2)
+    assert set(rig.states().values()) == {BoardState.ENABLED}
+    assert _diag(rig, "bus").level is Level.OK
+
+
+def test_diagnostics_before_start_and_backend_values_are_finite():
+    rig = Rig()
+    try:
+        names = [d.name for d in rig.backend.diagnostics()]
+        assert {f"omnicrawler/can: board {b}" for b in BOARDS} <= set(names)
+        assert all(math.isfinite(v) for v in rig.backend.read().state.position)
+    finally:
+        rig.close()
