@@ -1,0 +1,17 @@
+# Horizontal straight Ø75 mm pipe along world x.
+scenario:
+  description: Horizontal straight Ø75 mm pipe, μ 0.7.
+  friction_mu: 0.7
+  pipe:
+    diameter_m: 0.075
+    start_m: [0.0, 0.0, 0.3]
+    direction: [1.0, 0.0, 0.0]
+    segments:
+      - straight: {length_m: 2.0}
+  robot:
+    axial_position_m: 0.8
+    roll_deg: 0.0                   # module 2 at the bottom, modules 1/3 at the top
+  expect:
+    holds: true
+    climb_speed_mps: 0.1
+    stays_in_pipe_s: 5.0
