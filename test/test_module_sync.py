@@ -175,7 +175,7 @@ def monitor_run(efforts, speeds, seconds, monitor=None):
         ([0.3, 0.0, 0.3], [4, 4, 4], 0.11, [True, False, True]),  # module 2 lifted off
         ([0.3, 0.07, 0.3], [4, 4, 4], 0.2, [True, False, True]),  # below 0.25 of the others
         ([0.3, 0.08, 0.3], [4, 4, 4], 0.2, [True, True, True]),  # above 0.25 of the others
-        ([0.01, 0.0, 0.01], [4, 4, 4], 1.0, [True, True, True]),  # unloaded: no verdict
+        ([0.005, 0.0, 0.005], [4, 4, 4], 1.0, [True, True, True]),  # unloaded: no verdict
         ([0.3, 0.3, 0.3], [4, 7, 4], 0.2, [True, False, True]),  # module 2 sprockets spin
         ([0.6, 0.0, 0.0], [4, 4, 4], 1.0, [True, False, False]),  # one module carries all
     ],

@@ -326,6 +326,15 @@ def test_scheduler_lower_mu_needs_more_torque():
     assert np.all(low > high)
 
 
+@pytest.mark.parametrize("torque", [1.0, -1.0, 1.5])
+def test_setpoint_at_or_over_trip_limit_refused(torque):
+    ctrl = SeaTorqueController(config(torque_limit_nm=1.0))
+    ctrl.set_setpoint(SeaSetpoint(effort=np.array([0.2, 0.3])))
+    with pytest.raises(ValueError, match="not below torque_limit_nm"):
+        ctrl.set_setpoint(SeaSetpoint(effort=np.array([0.2, torque])))
+    assert ctrl.setpoint_nm == pytest.approx([0.2, 0.3])
+
+
 def test_scheduler_infeasible_raises():
     with pytest.raises(ValueError, match="needs"):
         scheduled_setpoints(RobotParams.from_yaml(), 0.075, 0.05)

@@ -135,7 +135,7 @@ class SlipConfig:
 
     effort_ratio: float = 0.25
     recover_ratio: float = 0.5
-    min_total_effort_nm: float = 0.05
+    min_total_effort_nm: float = 0.02
     overspeed_radps: float = 2.0
     detect_time_s: float = 0.1
     recover_time_s: float = 0.3
@@ -195,7 +195,7 @@ class ModuleSyncConfig:
     roll: SyncGains = field(default_factory=SyncGains)
     slip: SlipConfig = field(default_factory=SlipConfig)
     max_drive_speed_radps: float = 12.0
-    max_roll_speed_radps: float = 6.0
+    max_roll_speed_radps: float = 3.6
     load_n: float = 0.0
     load_share: tuple[float, float, float] = (1.0, 1.0, 1.0)
     cmd_timeout_s: float = 0.5

@@ -104,6 +104,11 @@ class RollAlignment:
         self._final_zero = False
         self._error: float | None = None
 
+    @property
+    def error_rad(self) -> float | None:
+        """Target − measured roll at the last IMU sample of this alignment (None before)."""
+        return self._error
+
     def engage(self, target_rad: float, now_s: float) -> None:
         """Start aligning to ``target_rad`` (wrapped) at ``now_s`` (node clock, s).
 
@@ -117,6 +122,7 @@ class RollAlignment:
         self._start_s = now_s
         self._last_stamp = None
         self._final_zero = False
+        self._error = None
 
     def cancel(self) -> bool:
         """Stop an alignment; True if one was running."""

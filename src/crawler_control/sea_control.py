@@ -87,6 +87,20 @@ class SeaConfig:
             raise ValueError(f"stiffness_nm_per_rad must be > 0, got {self.stiffness_nm_per_rad}")
 
 
+def check_setpoint(setpoint: SeaSetpoint, limits: SeaLimits) -> None:
+    """Raises ValueError unless every |setpoint| is below the torque trip limit (a setpoint
+    on or above it could only end in a fault)."""
+    over = [
+        f"{j}: {t:.4f} Nm"
+        for j, t in zip(SEA_JOINTS, setpoint.effort, strict=True)
+        if abs(t) >= limits.torque_limit_nm
+    ]
+    if over:
+        raise ValueError(
+            f"SEA setpoint(s) {', '.join(over)} not below torque_limit_nm {limits.torque_limit_nm}"
+        )
+
+
 class SeaAxis:
     """One SEA's torque loop (no safety logic; see :class:`SeaTorqueController`)."""
 
@@ -163,7 +177,9 @@ class SeaTorqueController:
             axis.gains, axis.limits = config.gains, config.limits
 
     def set_setpoint(self, setpoint: SeaSetpoint) -> None:
-        """Desired joint torques (Nm, + opens the zig-zag)."""
+        """Desired joint torques (Nm, + opens the zig-zag). Raises ValueError (see
+        :func:`check_setpoint`); the previous setpoint then stays."""
+        check_setpoint(setpoint, self.config.limits)
         self._setpoint = setpoint.effort.copy()
 
     @property

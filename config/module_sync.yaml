@@ -1,0 +1,30 @@
+# module_sync: cmd_body (+ roll_alignment/cmd_roll) and joint_states -> module_commands.
+# Speed limits are the motors' no-load speeds and the geometry is the robot's, from robot.yaml.
+module_sync:
+  ros__parameters:
+    pipe_diameter_m: 0.075        # D: roll joint rate = -(D/d) x body roll rate
+    drive:
+      k_track: 4.0                # 1/s, on the common-reference error
+      k_couple: 8.0               # 1/s, on the lead over the other modules
+      k_side: 8.0                 # 1/s, left/right chains of one module
+      max_correction_radps: 4.0
+      max_lag_rad: 0.5
+    roll:
+      k_track: 4.0
+      k_couple: 8.0
+      max_correction_radps: 4.0
+      max_lag_rad: 0.5
+    slip:
+      effort_ratio: 0.25          # lost traction below 1/4 of the others' effort ...
+      recover_ratio: 0.5          # ... grips again above 1/2 (hysteresis)
+      min_total_effort_nm: 0.02
+      overspeed_radps: 2.0
+      detect_time_s: 0.1
+      recover_time_s: 0.3
+    load:
+      incline_deg: 90.0           # vertical pipe, module 1 up
+      feedforward_fraction: 1.0   # weight component along the pipe as drive effort feed-forward
+      share: [1.0, 1.0, 1.0]
+    cmd_timeout_s: 0.5
+    state_timeout_s: 0.1
+    roll_override_timeout_s: 0.2

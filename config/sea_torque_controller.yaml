@@ -1,0 +1,23 @@
+# sea_torque_controller: joint_states -> sea_commands (J2/J3 torque loops).
+# Hardware-derived defaults are not repeated here; they come from robot.yaml: stiffness_nm_per_rad
+# (sea.spring_stiffness_nm_per_rad), max_motor_torque_nm (sea.saturation_torque_nm),
+# setpoint_rate_nm_per_s (k_s x sea.no_load_speed_radps), torque_limit_nm
+# (springs.joint_torque_limit_nm), deflection_limit_rad (0.9 x sea.deflection_limit_rad).
+sea_torque_controller:
+  ros__parameters:
+    deflection_offset_rad: [0.0, 0.0]
+    k_p: 60.0                     # Nm/Nm
+    k_i: 50.0                     # 1/s
+    k_d: 1.0                      # s, on the torque-rate error
+    k_ff: 1.0
+    i_limit_nm: 0.3
+    max_output_rate_nm_per_s: 200.0
+    state_timeout_s: 0.05
+    setpoint_source: topic        # or "schedule": from the statics optimiser below
+    schedule:
+      diameter_m: 0.075
+      mu: 0.7
+      incline_deg: 90.0
+      roll_deg: 0.0
+      margin: 1.0
+      model: freebody

@@ -1,0 +1,124 @@
+"""What the four controller nodes share: declared parameters, diagnostics, throttled warnings.
+
+A controller node subclasses :class:`ControllerNode` with its ParamSpec table and implements
+:meth:`~ControllerNode.make_config` (parameter values → the pure core's config, raising
+ValueError for inconsistent combinations), :meth:`~ControllerNode.apply_config` and
+:meth:`~ControllerNode.diagnostics`. A runtime change is range-checked by
+:func:`crawler_control.params.declare`, then rejected if ``make_config`` refuses the new set,
+and applied only after it was accepted. ``/diagnostics`` goes out every second (steady clock,
+so a paused simulation still reports) and at once when a level changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from crawler_control.params import ParamSpec, declare
+from crawler_msgs_py.messages import Diagnostic, Level, diagnostic_array
+from crawler_msgs_py.names import Topics
+from crawler_msgs_py.topics import TOPICS
+
+WARN_THROTTLE_S = 2.0
+_DIAG_PERIOD_S = 1.0
+_DIAG_CHECK_S = 0.1
+
+
+class ControllerNode(Node):
+    """Base of the controller nodes. ``node_kwargs`` go to :class:`rclpy.node.Node`
+    (``context``, ``parameter_overrides``, ``namespace``, ...), so the bringup can compose the
+    nodes in one process and tests can give each its own context.
+
+    Raises ValueError (from :func:`crawler_control.params.declare`) for invalid start-up
+    parameters.
+    """
+
+    def __init__(self, node_name: str, specs: Sequence[ParamSpec], **node_kwargs: Any) -> None:
+        super().__init__(node_name, **node_kwargs)
+        self.specs = tuple(specs)
+        self.params: dict[str, Any] = declare(self, self.specs)
+        self.config = self.make_config(self.params)
+        self.add_on_set_parameters_callback(self._validate_params)
+        self.add_post_set_parameters_callback(self._apply_params)
+        diag = TOPICS[Topics.DIAGNOSTICS]
+        self._diag_pub = self.create_publisher(diag.msg_type, diag.name, diag.qos)
+        self._diag_levels: dict[str, Level] = {}
+        self._diag_last_s = -1e9
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(_DIAG_CHECK_S, self._check_diagnostics, clock=self._steady)
+        self.malformed_count = 0
+
+    # -- for subclasses -----------------------------------------------------------------------
+    def make_config(self, values: dict[str, Any]) -> Any:
+        """The pure core's configuration for these parameter values. Raises ValueError."""
+        raise NotImplementedError
+
+    def apply_config(self, config: Any) -> None:
+        """Hand an accepted runtime configuration to the core."""
+        raise NotImplementedError
+
+    def diagnostics(self) -> list[Diagnostic]:
+        """The node's current statuses."""
+        raise NotImplementedError
+
+    def now_s(self) -> float:
+        """Node clock (ROS time: sim time with ``use_sim_time``), s."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def warn(self, text: str) -> None:
+        """A warning, at most once per WARN_THROTTLE_S from the same caller."""
+        self.get_logger().warning(text, throttle_duration_sec=WARN_THROTTLE_S)
+
+    def reject(self, topic: str, reason: str) -> None:
+        """Count and log (throttled) a rejected message; the node keeps running."""
+        self.malformed_count += 1
+        self.get_logger().warning(
+            f"rejected {topic}: {reason}", throttle_duration_sec=WARN_THROTTLE_S
+        )
+
+    def status(self, part: str, level: Level, message: str, **values: Any) -> Diagnostic:
+        """A Diagnostic named ``omnicrawler/<node>: <part>``."""
+        return Diagnostic(
+            f"omnicrawler/{self.get_name()}: {part}",
+            level,
+            message,
+            {k: str(v) for k, v in values.items()},
+        )
+
+    def publish_diagnostics(self) -> list[Diagnostic]:
+        """Publish the current statuses now; returns them."""
+        entries = self.diagnostics()
+        self._diag_pub.publish(diagnostic_array(max(self.now_s(), 0.0), entries))
+        self._diag_levels = {e.name: e.level for e in entries}
+        self._diag_last_s = self._steady.now().nanoseconds * 1e-9
+        return entries
+
+    # -- internals ----------------------------------------------------------------------------
+    def _changes(self, params: list) -> dict[str, Any]:
+        names = {s.name for s in self.specs}
+        return {p.name: p.value for p in params if p.name in names}
+
+    def _validate_params(self, params: list) -> SetParametersResult:
+        try:
+            self.make_config({**self.params, **self._changes(params)})
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_params(self, params: list) -> None:
+        changes = self._changes(params)
+        if changes:
+            self.params.update(changes)
+            self.config = self.make_config(self.params)
+            self.apply_config(self.config)
+
+    def _check_diagnostics(self) -> None:
+        entries = self.diagnostics()
+        levels = {e.name: e.level for e in entries}
+        due = self._steady.now().nanoseconds * 1e-9 - self._diag_last_s >= _DIAG_PERIOD_S
+        if due or levels != self._diag_levels:
+            self.publish_diagnostics()

@@ -1,0 +1,170 @@
+"""teleop node: ``joy`` → ``cmd_body``, latched ``e_stop``, services ``e_stop``/``reset_e_stop``.
+
+Thin shell around :class:`crawler_control.teleop.JoyTeleop` (the rules are documented there).
+Pad profiles: ``config/teleop.yaml`` (scales, timeout) plus ``config/teleop_xbox.yaml`` or
+``config/teleop_ps.yaml`` (axis and button indices); the parameter defaults are the Xbox layout.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+
+from crawler_control.controller_node import ControllerNode
+from crawler_control.node_runtime import spin_node
+from crawler_control.params import ParamSpec
+from crawler_control.teleop import JoySample, JoyTeleop, TeleopConfig, TeleopOutput
+from crawler_msgs_py.messages import Diagnostic, Level, stamp_to_s
+from crawler_msgs_py.names import Services, Topics
+from crawler_msgs_py.topics import TOPICS
+
+_MAX_BUTTON = 63
+_MAX_AXIS = 31
+
+TELEOP_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("enable_button", 4, "deadman button index; held = motion allowed", 0, _MAX_BUTTON),
+    ParamSpec(
+        "enable_turbo_button",
+        5,
+        "button index that selects the turbo scales while the deadman is held (-1 = unused)",
+        -1,
+        _MAX_BUTTON,
+    ),
+    ParamSpec("axis_linear.x", 1, "axis index of the crawl speed (-1 = unused)", -1, _MAX_AXIS),
+    ParamSpec("scale_linear.x", 0.05, "crawl speed at full stick, m/s", -0.5, 0.5),
+    ParamSpec("scale_linear_turbo.x", 0.1, "crawl speed at full stick with turbo, m/s", -0.5, 0.5),
+    ParamSpec(
+        "axis_angular.roll",
+        3,
+        "axis index of the roll rate about the pipe axis (-1 = unused)",
+        -1,
+        _MAX_AXIS,
+    ),
+    ParamSpec("scale_angular.roll", 0.3, "roll rate at full stick, rad/s", -2.0, 2.0),
+    ParamSpec(
+        "scale_angular_turbo.roll", 0.6, "roll rate at full stick with turbo, rad/s", -2.0, 2.0
+    ),
+    ParamSpec(
+        "e_stop_button", 1, "button index that latches the e-stop (-1 = unused)", -1, _MAX_BUTTON
+    ),
+    ParamSpec(
+        "reset_e_stop_buttons",
+        [6, 7],
+        "button indices that clear the e-stop when all are freshly pressed together "
+        "(-1 entries are ignored; all -1 = reset by service only)",
+        -1,
+        _MAX_BUTTON,
+    ),
+    ParamSpec(
+        "joy_timeout_s",
+        0.5,
+        "joystick silence that stops the robot, and the largest |clock - Joy stamp| accepted, s",
+        0.05,
+        5.0,
+    ),
+)
+
+
+class TeleopNode(ControllerNode):
+    """The teleop node. Keyword arguments go to :class:`rclpy.node.Node`."""
+
+    def __init__(self, *, node_name: str = "teleop", **node_kwargs: Any) -> None:
+        super().__init__(node_name, TELEOP_SPECS, **node_kwargs)
+        self.core = JoyTeleop(self.config)
+        self.last_rejected = ""
+        cmd, e_stop, joy = (TOPICS[t] for t in (Topics.BODY_COMMAND, Topics.E_STOP, Topics.JOY))
+        self._cmd_pub = self.create_publisher(cmd.msg_type, cmd.name, cmd.qos)
+        self._e_stop_pub = self.create_publisher(e_stop.msg_type, e_stop.name, e_stop.qos)
+        self.create_subscription(joy.msg_type, joy.name, self._on_joy, joy.qos)
+        self.create_service(Trigger, Services.E_STOP, self._on_e_stop)
+        self.create_service(Trigger, Services.RESET_E_STOP, self._on_reset)
+        self._published_e_stop = False
+        self._e_stop_pub.publish(Bool(data=False))
+        self._timer = self.create_timer(self.config.joy_timeout_s / 5.0, self._on_tick)
+
+    def make_config(self, values: dict[str, Any]) -> TeleopConfig:
+        return TeleopConfig(
+            enable_button=values["enable_button"],
+            enable_turbo_button=values["enable_turbo_button"],
+            axis_linear_x=values["axis_linear.x"],
+            scale_linear_x=values["scale_linear.x"],
+            scale_linear_turbo_x=values["scale_linear_turbo.x"],
+            axis_angular_roll=values["axis_angular.roll"],
+            scale_angular_roll=values["scale_angular.roll"],
+            scale_angular_turbo_roll=values["scale_angular_turbo.roll"],
+            e_stop_button=values["e_stop_button"],
+            reset_e_stop_buttons=tuple(values["reset_e_stop_buttons"]),
+            joy_timeout_s=values["joy_timeout_s"],
+        )
+
+    def apply_config(self, config: TeleopConfig) -> None:
+        self._emit(self.core.reconfigure(config))
+        self._timer.cancel()
+        self.destroy_timer(self._timer)
+        self._timer = self.create_timer(config.joy_timeout_s / 5.0, self._on_tick)
+
+    def diagnostics(self) -> list[Diagnostic]:
+        core, now = self.core, self.now_s()
+        age = core.joy_age_s(now)
+        values = {
+            "e_stop": core.e_stop,
+            "moving": core.moving,
+            "joy_age_s": "never" if age is None else f"{age:.3f}",
+            "rejected": core.rejected_count,
+            "last_rejected": self.last_rejected,
+        }
+        if core.e_stop:
+            level, text = Level.WARN, f"e-stop latched ({core.e_stop_reason})"
+        elif core.timed_out:
+            level, text = Level.WARN, "joystick silent: stopped"
+        else:
+            level, text = Level.OK, "driving" if core.moving else "idle"
+        return [self.status("joystick", level, text, **values)]
+
+    def shutdown(self) -> None:
+        """Stop the robot (one zero command) if this node was driving it."""
+        if self.context.ok():  # after Ctrl-C the context is gone; the bridge watchdog zeroes
+            self._emit(self.core.stop())
+
+    # -- callbacks ----------------------------------------------------------------------------
+    def _on_joy(self, msg: Any) -> None:
+        sample = JoySample(stamp_to_s(msg.header.stamp), tuple(msg.axes), tuple(msg.buttons))
+        out = self.core.update(sample, self.now_s())
+        if out.rejected is not None:
+            self.last_rejected = out.rejected
+            self.reject(Topics.JOY, out.rejected)
+        self._emit(out)
+
+    def _on_tick(self) -> None:
+        out = self.core.tick(self.now_s())
+        if out.command is not None:
+            self.warn(f"joystick silent for > {self.config.joy_timeout_s} s: stopping")
+        self._emit(out)
+
+    def _on_e_stop(self, _request: Trigger.Request, response: Trigger.Response) -> Any:
+        self._emit(self.core.latch_e_stop("e_stop service"))
+        response.success, response.message = True, "e-stop latched"
+        return response
+
+    def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Any:
+        response.success, response.message = self.core.reset_e_stop()
+        self._emit(TeleopOutput(None, self.core.e_stop))
+        return response
+
+    def _emit(self, out: TeleopOutput) -> None:
+        if out.command is not None:
+            self._cmd_pub.publish(out.command.to_msg())
+        if out.e_stop != self._published_e_stop:
+            self._published_e_stop = out.e_stop
+            self._e_stop_pub.publish(Bool(data=out.e_stop))
+            if out.e_stop:
+                self.get_logger().warning(f"e-stop latched: {self.core.e_stop_reason}")
+            else:
+                self.get_logger().info("e-stop cleared")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run omnicrawler teleop``."""
+    return spin_node(lambda: TeleopNode(), argv)
