@@ -12,6 +12,9 @@ scenario:
       - straight: {length_m: 0.6}
   robot:
     axial_position_m: 0.45          # in the vertical run, module 1's top 0.16 m below the bend
-    roll_deg: 90.0                  # zig-zag plane normal to the bend plane (see docs)
+    roll_deg: 0.0                   # zig-zag plane in the bend plane: the joints can follow it
   expect:
-    stays_in_pipe_s: 5.0
+    holds: true
+    min_advance_m: 0.35
+    front_tilt_deg: 20.0            # module 1 has turned into the bend by then
+    stays_in_pipe_s: 5.0            # 1 s holding + 4 s crawling at 0.1 m/s, always inside

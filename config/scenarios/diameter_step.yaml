@@ -13,5 +13,10 @@ scenario:
   robot:
     axial_position_m: 0.45          # in the Ø100 part, module 1's top 0.16 m below the cone
     roll_deg: 0.0
+    # The paper's springs wound for Ø100 do not hold here (the free-body model's holding μ of
+    # those torques is 0.71); preload with the paper model's torques for Ø100 instead.
+    preload_from: {model: paper, mu: 0.7, margin: 1.2}
   expect:
-    stays_in_pipe_s: 5.0
+    holds: true
+    min_advance_m: 0.35             # module 1 gets through the cone into Ø65 mm (module 2 then stalls)
+    stays_in_pipe_s: 5.0            # 1 s holding + 4 s crawling at 0.1 m/s, always inside

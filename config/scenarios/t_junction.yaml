@@ -18,4 +18,6 @@ scenario:
     roll_deg: 0.0
   expect:
     holds: true
-    stays_in_pipe_s: 5.0
+    crawl_speed_mps: 0.1            # crawls past the branch opening
+    front_contact_dip: 0.5          # module 1's normal force falls below half its peak over the opening
+    stays_in_pipe_s: 5.0            # 1 s holding + 4 s crawling at 0.1 m/s, always inside

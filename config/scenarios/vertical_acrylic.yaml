@@ -12,6 +12,6 @@ scenario:
     axial_position_m: 0.8           # base_link (module 2's centre) from the pipe's lower end
     roll_deg: 0.0
   expect:
-    holds: true                     # drives at zero speed: drift < 1 mm over 5 s
-    climb_speed_mps: 0.1            # commanded crawl speed it reaches (± 10 %)
-    stays_in_pipe_s: 5.0
+    holds: true                     # drives at zero speed: drift < 1 mm over 1 s after 0.5 s
+    crawl_speed_mps: 0.1            # commanded crawl speed it reaches (± 10 %)
+    stays_in_pipe_s: 5.0            # 1 s holding + 4 s crawling at 0.1 m/s, always inside

@@ -13,5 +13,5 @@ scenario:
     roll_deg: 0.0
   expect:
     holds: true
-    climb_speed_mps: 0.1
-    stays_in_pipe_s: 5.0
+    crawl_speed_mps: 0.1
+    stays_in_pipe_s: 5.0            # 1 s holding + 4 s crawling at 0.1 m/s, always inside

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
+import sys
 import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -121,6 +123,20 @@ def _quaternion(rot: np.ndarray) -> list[float]:
     return [v / n for v in q]
 
 
+@contextlib.contextmanager
+def _stdout_to_stderr():
+    """Send what C code writes to file descriptor 1 to stderr meanwhile (stdout stays clean for
+    a CLI's JSON)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 class SimBackend(Backend):
     """The robot in a scenario's pipe world (pybullet, DIRECT unless ``gui``).
 
@@ -136,8 +152,8 @@ class SimBackend(Backend):
             0.2, "stiffness_nm_per_rad": 0.5}}``; keys mode / preload_nm / stiffness_nm_per_rad.
         preload_from: ``(statics_model, mu, margin)``: preload all four joints with the
             torques of `crawler_control.statics.solve` for the start pipe (stiffness τ/Δθ as the
-            paper); default: the paper's stiffness (``springs.stiffness_nm_per_deg``) wound by
-            the geometric wind-up.
+            paper); default: the scenario's ``robot.preload_from``, else the paper's stiffness
+            (``springs.stiffness_nm_per_deg``) wound by the geometric wind-up.
     """
 
     simulated = True
@@ -172,6 +188,8 @@ class SimBackend(Backend):
         self._client: Any = None
         self._gui = gui
         self.diameter_m = self.scenario.start_diameter_m
+        if preload_from is None:
+            preload_from = self.scenario.preload_from
         self.joint_setup = self._resolve_joints(joints or {}, preload_from)
         self._robot = -1
         self.world: PipeWorld | None = None
@@ -288,7 +306,8 @@ class SimBackend(Backend):
             from pybullet_utils import bullet_client
 
             mode = pybullet.GUI if self._gui else pybullet.DIRECT
-            client = bullet_client.BulletClient(connection_mode=mode)
+            with _stdout_to_stderr():  # pybullet prints "argv[0]=" on stdout when connecting
+                client = bullet_client.BulletClient(connection_mode=mode)
         self._client = client
         self._cid = client._client
         pb, cid, sim = pybullet, self._cid, self.model.sim
@@ -410,6 +429,8 @@ class SimBackend(Backend):
         self.encoders = EncoderBank(counts, window, self.dt)
         self.encoders.reset(self._true_positions([0.0] * n_mod, q0))
         self._normal = [0.0] * n_mod
+        self._points = [(0.0, 0.0, 0.0)] * n_mod
+        self._joint_tau = [0.0] * len(PASSIVE_JOINTS)
         self._roll_tau = [0.0] * n_mod
 
     def stop(self) -> None:
@@ -511,6 +532,7 @@ class SimBackend(Backend):
             points.append((px, py, pz))
         normal = [a[0] for a in acc]
         self._normal = normal
+        self._points = points
         self.encoders.push(self._true_positions(q[4:7], q[0:4]))
         caps = [self.mu * n if on else 0.0 for n, on in zip(normal, self._traction, strict=True)]
         force = self.track.update(self._drive_cmd, self._drive_ff, ground, caps, dt)
@@ -531,6 +553,7 @@ class SimBackend(Backend):
         for k, sea in enumerate(self._sea_mask):
             if sea:
                 joint_tau[1 + k] = sea_tau[k]
+        self._joint_tau = joint_tau
         pb.setJointMotorControlArray(
             rid,
             self._joint_ids,
@@ -669,6 +692,23 @@ class SimBackend(Backend):
         path, s, _ = self.world.locate(position)
         centre, tangent, _, radius = path.frame_at(s)
         return centre, tangent, radius
+
+    @property
+    def joint_torque_nm(self) -> np.ndarray:
+        """Torques of the last step on J1..J4 (springs / SEA springs, Nm, preload sense +)."""
+        return np.array(self._joint_tau)
+
+    @property
+    def contact_points_m(self) -> np.ndarray:
+        """Normal-force-weighted wall contact point of each module in the last step (world, m;
+        the chassis centre when a module has no contact), rows m1..m3."""
+        return np.array(self._points)
+
+    def module_axes(self) -> np.ndarray:
+        """Unit axis (forward) of each chassis in world, rows m1..m3."""
+        self._require_started()
+        links = pybullet.getLinkStates(self._robot, self._chassis_ids, physicsClientId=self._cid)
+        return np.array([_rotation(ls[1])[:, 2] for ls in links])
 
     def module_positions(self) -> np.ndarray:
         """World positions of the three chassis centres (m), rows m1..m3."""

@@ -41,7 +41,9 @@ class Scenario:
 
     ``start_s_m``: base_link (module 2's centre) along the main pipe from its start, m;
     ``roll_deg``: the robot's roll about the pipe axis (0 = modules 1/3 toward the roll-zero
-    reference, see `crawler_msgs_py.messages.roll_about_axis`).
+    reference, see `crawler_msgs_py.messages.roll_about_axis`);
+    ``preload_from``: optional (statics model, μ, margin) for the joint preloads (see
+    `crawler_sim_bridge.backend.SimBackend`).
     """
 
     name: str
@@ -51,6 +53,7 @@ class Scenario:
     start_s_m: float
     roll_deg: float
     expect: dict[str, Any] = field(default_factory=dict)
+    preload_from: tuple[str, float, float] | None = None
     source: Path | None = None
 
     @property
@@ -134,6 +137,15 @@ def parse_scenario(data: dict[str, Any], name: str, source: Path | None = None) 
             f"{what}.robot.axial_position_m = {start:g}: "
             f"must lie on the pipe (0..{main.length_m:g} m)"
         )
+    preload = robot.get("preload_from")
+    preload_from = None
+    if preload is not None:
+        preload = _mapping(preload, f"{what}.robot.preload_from")
+        preload_from = (
+            str(preload.get("model", "freebody")),
+            _number(preload, "mu", f"{what}.robot.preload_from"),
+            _number(preload, "margin", f"{what}.robot.preload_from", 1.0),
+        )
     return Scenario(
         name=name,
         description=str(top.get("description", "")).strip(),
@@ -143,6 +155,7 @@ def parse_scenario(data: dict[str, Any], name: str, source: Path | None = None) 
         roll_deg=_number(robot, "roll_deg", f"{what}.robot", 0.0),
         expect=dict(_mapping(top.get("expect", {}) or {}, f"{what}.expect")),
         source=source,
+        preload_from=preload_from,
     )
 
 
