@@ -7,6 +7,7 @@ Each node runs with ``use_sim_time`` in its own context, next to a probe node th
 import math
 import time
 from collections import defaultdict
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,10 +20,10 @@ from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger
 
-from crawler_control.config import config_dir
+from crawler_control.config import config_dir, load_yaml
 from crawler_control.module_sync_node import MODULE_SYNC_SPECS, ModuleSyncNode
 from crawler_control.roll_alignment_node import ROLL_ALIGNMENT_SPECS, RollAlignmentNode
-from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
+from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode, sea_specs
 from crawler_control.teleop_node import TELEOP_SPECS, TeleopNode
 from crawler_msgs_py import qos
 from crawler_msgs_py.messages import (
@@ -195,6 +196,7 @@ def test_good_runtime_parameter_applied(make):
         ("teleop_ps.yaml", TELEOP_SPECS),
         ("module_sync.yaml", MODULE_SYNC_SPECS),
         ("roll_alignment.yaml", ROLL_ALIGNMENT_SPECS),
+        ("sea_torque_controller.yaml", sea_specs(load_yaml("robot.yaml")["robot"])),
     ],
 )
 def test_config_files_hold_valid_parameters(filename, specs):
@@ -215,14 +217,39 @@ def test_config_files_hold_valid_parameters(filename, specs):
     assert [table[k].check(v) for k, v in flat.items()] == [None] * len(flat)
 
 
-def test_sea_config_file_loads_into_node(make, tmp_path):
-    data = yaml.safe_load((config_dir() / "sea_torque_controller.yaml").read_text())
-    params = data["sea_torque_controller"]["ros__parameters"]
-    h = make(SeaTorqueControllerNode)
-    names = {s.name for s in h.node.specs}
-    assert {"k_p", "k_i", "k_d", "schedule.mu"} <= names
-    assert {"k_p", "schedule"} <= set(params)
-    assert h.node.get_parameter("stiffness_nm_per_rad").value > 0.0
+@pytest.mark.parametrize(
+    ("node", "specs"),
+    [
+        ("teleop", TELEOP_SPECS),
+        ("module_sync", MODULE_SYNC_SPECS),
+        ("roll_alignment", ROLL_ALIGNMENT_SPECS),
+        ("sea_torque_controller", sea_specs(load_yaml("robot.yaml")["robot"])),
+    ],
+)
+def test_interfaces_doc_lists_node_parameters(node, specs):
+    doc = (Path(__file__).parents[1] / "docs" / "interfaces.md").read_text()
+    section = doc.split(f"## Node: {node}\n", 1)[1].split("\n## ", 1)[0]
+    assert [s.name for s in specs if f"| `{s.name}` |" not in section] == []
+
+
+@pytest.mark.parametrize(
+    ("cls", "files", "expected"),
+    [
+        (TeleopNode, ["teleop.yaml", "teleop_ps.yaml"], {"reset_e_stop_buttons": [8, 9]}),
+        (TeleopNode, ["teleop.yaml", "teleop_xbox.yaml"], {"scale_linear_turbo.x": 0.1}),
+        (ModuleSyncNode, ["module_sync.yaml"], {"drive.k_couple": 8.0}),
+        (RollAlignmentNode, ["roll_alignment.yaml"], {"tolerance_rad": 0.01745}),
+        (SeaTorqueControllerNode, ["sea_torque_controller.yaml"], {"schedule.model": "freebody"}),
+    ],
+)
+def test_node_starts_from_its_yaml(ros_context, cls, files, expected):
+    args = ["--ros-args"] + [a for f in files for a in ("--params-file", str(config_dir() / f))]
+    node = cls(context=ros_context, cli_args=args)
+    try:
+        for name, value in expected.items():
+            assert node.get_parameter(name).value == value
+    finally:
+        node.destroy_node()
 
 
 # -- teleop -----------------------------------------------------------------------------------
