@@ -55,7 +55,7 @@ class RollPlant:
 
 def align(plant, target_rad, seconds=20.0, config=None):
     core = RollAlignment(config or RollAlignmentConfig(pipe_axis=plant.axis))
-    core.engage(target_rad, plant.t)
+    core.engage(target_rad)
     trace, published = [], []
     for _ in range(round(seconds / DT)):
         out = core.update(plant.imu(), plant.t)
@@ -123,7 +123,7 @@ def test_done_needs_settling():
     plant = RollPlant(VERTICAL, math.radians(90.0))
     plant.rate = 0.5  # passing the target fast: not done
     core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL))
-    core.engage(math.radians(90.0), 0.0)
+    core.engage(math.radians(90.0))
     core.update(plant.imu(), plant.t)
     assert core.phase is Phase.ALIGNING
 
@@ -131,7 +131,7 @@ def test_done_needs_settling():
 def test_cancel_hands_back_once():
     plant = RollPlant(VERTICAL)
     core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL))
-    core.engage(math.radians(90.0), 0.0)
+    core.engage(math.radians(90.0))
     for _ in range(50):
         out = core.update(plant.imu(), plant.t)
         plant.apply(out.rate_radps)
@@ -165,7 +165,7 @@ def test_abort_reasons(event, reason):
     cfg = RollAlignmentConfig(pipe_axis=VERTICAL, imu_timeout_s=0.1, timeout_s=1.0)
     core = RollAlignment(cfg)
     plant = RollPlant(VERTICAL)
-    core.engage(math.radians(90.0), 0.0)
+    core.engage(math.radians(90.0))
     core.update(plant.imu(), 0.0)
     if event == "stale_sample":
         out = core.update(plant.imu(), 0.5)
@@ -189,7 +189,7 @@ def test_abort_reasons(event, reason):
 def test_repeated_imu_sample_does_not_integrate():
     plant = RollPlant(VERTICAL)
     core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL))
-    core.engage(math.radians(90.0), 0.0)
+    core.engage(math.radians(90.0))
     core.update(plant.imu(), 0.0)
     plant.t += DT
     sample = plant.imu()
@@ -221,4 +221,25 @@ def test_bad_config_rejected(kwargs, match):
 
 def test_engage_rejects_non_finite_target():
     with pytest.raises(ValueError, match="finite"):
-        RollAlignment(RollAlignmentConfig()).engage(math.nan, 0.0)
+        RollAlignment(RollAlignmentConfig()).engage(math.nan)
+
+
+def test_timeout_counts_from_first_imu_sample():
+    """A target latched before the IMU (or the sim clock) is up waits without publishing."""
+    core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL, timeout_s=30.0))
+    core.engage(math.radians(90.0))
+    assert core.tick(1000.0) is None
+    assert core.phase is Phase.ALIGNING
+    plant = RollPlant(VERTICAL)
+    plant.t = 1000.0
+    assert core.update(plant.imu(), plant.t).rate_radps == 0.0  # engaged: publishing, from rest
+    while plant.t < 1029.9:  # the robot does not move (blocked): keeps trying for 30 s
+        plant.t += 0.05
+        out = core.update(plant.imu(), plant.t)
+    assert out.rate_radps > 0.0
+    assert core.phase is Phase.ALIGNING
+    while core.phase is Phase.ALIGNING:
+        plant.t += 0.05
+        core.update(plant.imu(), plant.t)
+    assert "timeout_s" in core.reason
+    assert plant.t == pytest.approx(1030.0, abs=0.06)

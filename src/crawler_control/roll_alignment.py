@@ -99,7 +99,8 @@ class RollAlignment:
         self._integral = 0.0
         self._rate = 0.0
         self._settled_s = 0.0
-        self._start_s = 0.0
+        self._start_s: float | None = None
+        self._output = 0.0
         self._last_stamp: float | None = None
         self._final_zero = False
         self._error: float | None = None
@@ -109,17 +110,18 @@ class RollAlignment:
         """Target − measured roll at the last IMU sample of this alignment (None before)."""
         return self._error
 
-    def engage(self, target_rad: float, now_s: float) -> None:
-        """Start aligning to ``target_rad`` (wrapped) at ``now_s`` (node clock, s).
-
-        Raises ValueError if the target is not finite.
+    def engage(self, target_rad: float) -> None:
+        """Start aligning to ``target_rad`` (wrapped). ``timeout_s`` counts from the first IMU
+        sample after this (before it nothing is published). Raises ValueError if the target is
+        not finite.
         """
         if not math.isfinite(target_rad):
             raise ValueError(f"roll target must be finite, got {target_rad}")
         self.target_rad = wrap_angle(target_rad)
         self.phase, self.reason = Phase.ALIGNING, ""
         self._integral = self._rate = self._settled_s = 0.0
-        self._start_s = now_s
+        self._start_s = None
+        self._output = 0.0
         self._last_stamp = None
         self._final_zero = False
         self._error = None
@@ -147,9 +149,11 @@ class RollAlignment:
         if now_s - imu.stamp_s > c.imu_timeout_s:
             return self._abort(f"imu stale ({now_s - imu.stamp_s:.3f} s old)")
         if self._last_stamp is not None and imu.stamp_s <= self._last_stamp:
-            return RollOutput(self._rate, self.phase, self._error)
+            return RollOutput(self._output, self.phase, self._error)
         dt = 0.0 if self._last_stamp is None else imu.stamp_s - self._last_stamp
         self._last_stamp = imu.stamp_s
+        if self._start_s is None:
+            self._start_s = now_s
         roll, rate, along = self.measure(imu)
         if abs(along) < math.cos(math.radians(45.0)):
             return self._abort(f"base_link x is {math.degrees(math.acos(along)):.0f}° off the axis")
@@ -175,13 +179,14 @@ class RollAlignment:
             u = float(np.clip(u, self._rate - step, self._rate + step))
         self._rate = u
         # the output is about base_link +x; the law works about the pipe axis
-        return RollOutput(u if along > 0.0 else -u, self.phase, error)
+        self._output = u if along > 0.0 else -u
+        return RollOutput(self._output, self.phase, error)
 
     def tick(self, now_s: float) -> RollOutput | None:
         """Watchdog between IMU samples: aborts on IMU silence, delivers a pending final 0."""
         c = self.config
-        if self.phase is Phase.ALIGNING:
-            if self._last_stamp is not None and now_s - self._last_stamp > c.imu_timeout_s:
+        if self.phase is Phase.ALIGNING and self._start_s is not None:
+            if now_s - self._last_stamp > c.imu_timeout_s:
                 return self._abort("imu silent")
             if now_s - self._start_s > c.timeout_s:
                 return self._abort(f"not aligned within timeout_s = {c.timeout_s} s")
@@ -191,7 +196,7 @@ class RollAlignment:
 
     def _finish(self, phase: Phase, reason: str) -> None:
         self.phase, self.reason = phase, reason
-        self._rate = 0.0
+        self._rate = self._output = 0.0
         self._final_zero = True
 
     def _abort(self, reason: str) -> RollOutput:

@@ -119,7 +119,7 @@ class RollAlignmentNode(ControllerNode):
     # -- callbacks ----------------------------------------------------------------------------
     def _on_target(self, msg: Float64) -> None:
         try:
-            self.core.engage(float(msg.data), self.now_s())
+            self.core.engage(float(msg.data))
         except ValueError as exc:
             self.reject(Topics.ROLL_TARGET, str(exc))
             return
