@@ -558,3 +558,39 @@ def test_sea_schedule_mode_publishes_setpoints(make):
     assert h.node.set_parameters([Parameter("schedule.mu", value=0.7)])[0].successful
     assert h.spin_until(lambda: len(got) >= 2)
     assert np.all(SeaSetpoint.from_msg(got[-1]).effort < sp)  # more friction, less torque
+
+
+def test_all_nodes_compose_in_one_executor(ros_context):
+    """The bringup's shape: every controller in one process and executor; joy → cmd_body →
+    module_commands flows through teleop and module_sync."""
+    nodes = [
+        cls(context=ros_context, parameter_overrides=SIM_TIME)
+        for cls in (TeleopNode, ModuleSyncNode, RollAlignmentNode, SeaTorqueControllerNode)
+    ]
+    teleop, sync = nodes[0], nodes[1]
+    h = Harness(ros_context, teleop)
+    try:
+        for node in nodes[1:]:
+            h.executor.add_node(node)
+        h.set_time(1.0)
+        assert h.spin_until(lambda: sync.get_clock().now().nanoseconds == 10**9)
+        h.listen(Topics.MODULE_COMMANDS)
+        out = h.received[Topics.MODULE_COMMANDS]
+        h.publish(Topics.JOY, joy(h, 1.0, (4,)))
+        h.wait_matched(Topics.JOY)
+        h.publish(Topics.JOINT_STATES, joint_state(h.t))
+        h.wait_matched(Topics.JOINT_STATES, count=2)  # module_sync and sea_torque_controller
+        for i in range(1, 4):
+            h.set_time(1.0 + 0.05 * i)
+            h.publish(Topics.JOY, joy(h, 1.0, (4,)))
+            h.spin_for(0.03)
+            h.publish(Topics.JOINT_STATES, joint_state(h.t))
+            assert h.spin_until(lambda t=h.t: out and stamp_to_s(out[-1].header.stamp) == t)
+        # teleop full stick = 0.05 m/s = 2 rad/s of sprocket rate (+ the position-loop lead)
+        assert module_cmds(h)[-1].velocity[0] >= 0.05 / 0.025
+        names = sorted(n.get_name() for n in nodes)
+        assert names == ["module_sync", "roll_alignment", "sea_torque_controller", "teleop"]
+    finally:
+        h.close()
+        for node in nodes[1:]:
+            node.destroy_node()
