@@ -12,7 +12,7 @@ from crawler_control.bridge_logic import (
     Pacer,
     StreamStatus,
 )
-from crawler_msgs_py.messages import ModuleCommand, SeaCommand
+from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand
 
 MODULE = "module_commands"
 SEA = "sea_commands"
@@ -42,6 +42,19 @@ def test_watchdog_table(module_rx_s, sea_rx_s, now_s, expected):
     if sea_rx_s is not None:
         gate.accept(TORQUE, sea_rx_s)
     assert _actuated(gate, now_s) == pytest.approx(expected)
+
+
+def test_idle_streams_hold_the_backends_idle_command_until_commanded_then_time_out_to_zero():
+    hold = RobotCommand(sea=SeaCommand(effort=[0.37, 0.28]))
+    gate = CommandGate(0.2, idle=hold)
+    assert _actuated(gate, 5.0) == (0.0, 0.37)  # never commanded: the backend's idle
+    gate.accept(TORQUE, 5.0)
+    assert _actuated(gate, 5.1) == (0.0, 0.3)
+    assert _actuated(gate, 5.3) == (0.0, 0.0)  # commands stopped: safe state, not the idle
+    gate.set_e_stop(True)
+    assert _actuated(gate, 5.3) == (0.0, 0.0)
+    gate.set_e_stop(False)
+    assert _actuated(gate, 5.4) == (0.0, 0.37)  # holds dropped: idle again
 
 
 def test_watchdog_trip_and_resume_are_reported_once():

@@ -44,12 +44,19 @@ class _Held:
 class CommandGate:
     """Newest command per stream, the command watchdog, e-stop and arming.
 
-    ``timeout_s`` (backend time, s) must be > 0. Events (watchdog trips, resumptions, e-stop and
-    arming changes) are queued as one-line texts for the node to log; see :meth:`drain_events`.
+    ``timeout_s`` (backend time, s) must be > 0. A stream not commanded since start (or since
+    the e-stop was cleared) actuates its part of ``idle`` — what the backend does before any
+    command, e.g. the sim's SEAs holding their start preload; default zero. A stream whose
+    commands stopped, and everything while the e-stop is latched or the actuators are disarmed,
+    is zero (the safe state). Events (watchdog trips, resumptions, e-stop and arming changes)
+    are queued as one-line texts for the node to log; see :meth:`drain_events`.
     """
 
-    def __init__(self, timeout_s: float) -> None:
+    def __init__(self, timeout_s: float, idle: RobotCommand | None = None) -> None:
         self.timeout_s = timeout_s
+        idle = RobotCommand.zero() if idle is None else idle
+        self._idle = {Topics.MODULE_COMMANDS: idle.module, Topics.SEA_COMMANDS: idle.sea}
+        self._zero = {name: cls.zero() for name, cls in _STREAM_TYPES.items()}
         self.e_stop = False
         self.enabled = True
         self._held = {name: _Held() for name in STREAMS}
@@ -117,8 +124,12 @@ class CommandGate:
                     elif held.status is StreamStatus.TIMED_OUT:
                         self._events.append(f"{stream}: commands resumed")
                     held.status = status
-            usable = held.status is StreamStatus.ACTIVE and self.enabled and not self.e_stop
-            parts[stream] = held.command if usable else _STREAM_TYPES[stream].zero()
+            if self.e_stop or not self.enabled or held.status is StreamStatus.TIMED_OUT:
+                parts[stream] = self._zero[stream]
+            elif held.status is StreamStatus.IDLE:
+                parts[stream] = self._idle[stream]
+            else:
+                parts[stream] = held.command
         return RobotCommand(module=parts[Topics.MODULE_COMMANDS], sea=parts[Topics.SEA_COMMANDS])
 
     def status(self, stream: str) -> StreamStatus:

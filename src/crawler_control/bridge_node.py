@@ -1,0 +1,488 @@
+"""The bridge node: exposes any :class:`~crawler_msgs_py.backend.Backend` on the contract topics.
+
+Thin by design: the decisions live in :mod:`crawler_control.bridge_logic`; this node converts
+messages and parameters, owns the backend's start/stop, and drives the step loop:
+
+    write(gated command) → advance(1 / publish_rate_hz) → read() → publish
+
+Publishes ``/clock`` (simulated backends only), ``joint_states``, ``imu``, ``ground_truth/pose``
+and ``ground_truth/contacts`` (when the backend gives them), ``robot_description`` (latched, when
+the backend has one) and ``/diagnostics``; subscribes ``module_commands``, ``sea_commands`` and
+``e_stop``; serves ``enable``. Its timers run on the steady clock: the bridge is the time source
+and never waits on ``/clock`` itself.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import String
+from std_srvs.srv import SetBool
+
+from crawler_control.bridge_logic import (
+    STREAMS,
+    CommandGate,
+    Decision,
+    Lockstep,
+    Pacer,
+    StreamStatus,
+)
+from crawler_control.params import ParamSpec, declare
+from crawler_msgs_py.backend import Backend, BackendSample
+from crawler_msgs_py.errors import MalformedMessageError
+from crawler_msgs_py.messages import (
+    Diagnostic,
+    Level,
+    ModuleCommand,
+    SeaCommand,
+    diagnostic_array,
+    s_to_stamp,
+    stamp_to_s,
+)
+from crawler_msgs_py.names import Services, Topics
+from crawler_msgs_py.topics import TOPICS
+
+MODES = ("free_run", "lockstep")
+
+#: Parameters of every bridge (see docs/interfaces.md, "Node: sim_bridge").
+BRIDGE_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec(
+        "mode",
+        "free_run",
+        "free_run: step at real_time_factor; lockstep: step when the controllers have answered "
+        "the last state (lockstep_topics), or after lockstep_timeout_s",
+        choices=MODES,
+    ),
+    ParamSpec(
+        "publish_rate_hz",
+        1000.0,
+        "state publish rate, Hz; each cycle advances the backend by 1/publish_rate_hz s",
+        lo=1.0,
+        hi=5000.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        "real_time_factor",
+        1.0,
+        "backend time per wall time when free-running (0 = as fast as possible)",
+        lo=0.0,
+        hi=1000.0,
+    ),
+    ParamSpec(
+        "command_timeout_s",
+        0.2,
+        "watchdog: a command stream silent this long (backend time, s) is zeroed",
+        lo=0.001,
+        hi=60.0,
+    ),
+    ParamSpec(
+        "lockstep_topics",
+        [Topics.MODULE_COMMANDS],
+        "command topics that must answer each state in lockstep mode",
+        choices=STREAMS,
+    ),
+    ParamSpec(
+        "lockstep_timeout_s",
+        0.5,
+        "lockstep fallback: step anyway after this much wall time without answers, s",
+        lo=0.001,
+        hi=60.0,
+    ),
+    ParamSpec(
+        "diagnostics_rate_hz",
+        1.0,
+        "/diagnostics publish rate (plus on every level change), Hz (wall time)",
+        lo=0.1,
+        hi=10.0,
+    ),
+)
+
+BackendFactory = Callable[[Mapping[str, Any]], Backend]
+
+_COMMAND_TYPES = {Topics.MODULE_COMMANDS: ModuleCommand, Topics.SEA_COMMANDS: SeaCommand}
+# At real_time_factor 0 one tick steps for up to this much wall time before the executor
+# serves other callbacks; paced ticks step one cycle, so that subscribers on the same executor
+# (rclpy takes one message per subscription per executor turn) see every state.
+_BURST_S = 0.01
+_DIAG_CHECK_S = 0.1  # how often levels are checked for a change (wall time)
+
+
+class BridgeNode(Node):
+    """A rclpy node around ``backend`` (an instance, or a factory given the parameter values).
+
+    ``backend_specs`` are extra parameters the factory needs (declared on this node too, so
+    they appear in its YAML and ``ros2 param``). The node starts the backend and publishes its
+    initial state (again when un-``paused``); :meth:`shutdown` commands the safe state and
+    stops it. Remaining keyword arguments go to :class:`rclpy.node.Node` (``context``,
+    ``parameter_overrides``, ...).
+
+    Raises ValueError for invalid parameter values; whatever ``backend.start()`` raises.
+    """
+
+    def __init__(
+        self,
+        backend: Backend | BackendFactory,
+        *,
+        node_name: str = "bridge",
+        backend_specs: Sequence[ParamSpec] = (),
+        paused: bool = False,
+        **node_kwargs: Any,
+    ) -> None:
+        super().__init__(node_name, **node_kwargs)
+        self._specs = BRIDGE_SPECS + tuple(backend_specs)
+        self.params: dict[str, Any] = declare(self, self._specs, self._on_params)
+        self.backend = backend if isinstance(backend, Backend) else backend(self.params)
+        self._dt_s = 1.0 / self.params["publish_rate_hz"]
+        initial = getattr(self.backend, "initial_command", None)
+        self._gate = CommandGate(
+            self.params["command_timeout_s"], initial() if callable(initial) else None
+        )
+        self._pacer = Pacer(self.params["real_time_factor"])
+        self._lockstep = self._make_lockstep(self.params)
+        self._malformed = dict.fromkeys(STREAMS, 0)
+        self._backend_errors = 0
+        self._stopped = False
+        self.cycles = 0
+        self._end_time_s: float | None = None
+        self._paused = paused
+
+        self._pubs: dict[str, Any] = {}
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        for stream, cls in _COMMAND_TYPES.items():
+            spec = TOPICS[stream]
+            self.create_subscription(
+                spec.msg_type,
+                spec.name,
+                lambda msg, stream=stream, cls=cls: self._on_command(msg, stream, cls),
+                spec.qos,
+            )
+        e_stop = TOPICS[Topics.E_STOP]
+        self.create_subscription(e_stop.msg_type, e_stop.name, self._on_e_stop, e_stop.qos)
+        self.create_service(SetBool, Services.ENABLE, self._on_enable)
+
+        self.backend.start()
+        self._diag_levels: dict[str, Level] = {}
+        self._diag_wall_s = -1e9
+        self._rate_mark = (time.monotonic(), self.backend.now_s(), 0)
+        self._seen_malformed = dict(self._malformed)
+        self._seen_backend_errors = 0
+        self._publish_description()
+        if not paused:
+            self._publish_sample(self.backend.read())
+        self._step_timer = self._fallback_timer = None
+        self._make_timers()
+        self.create_timer(_DIAG_CHECK_S, self._check_diagnostics, clock=self._steady)
+        self._check_diagnostics()
+
+    # -- parameters ---------------------------------------------------------------------------
+
+    def _make_lockstep(self, params: Mapping[str, Any]) -> Lockstep | None:
+        if params["mode"] != "lockstep":
+            return None
+        return Lockstep(list(params["lockstep_topics"]), params["lockstep_timeout_s"])
+
+    def _make_timers(self) -> None:
+        """(Re)create the step timer (free-running pace) and, in lockstep, the fallback timer.
+
+        The step timer fires back to back at real_time_factor 0 (bursts of _BURST_S), else once
+        per cycle's wall time (an overdue timer fires at once, so the loop catches up); in
+        lockstep it runs only while no stream is awaited. The fallback timer checks the lockstep
+        timeout (and the pace when rtf > 0).
+        """
+        for timer in (self._step_timer, self._fallback_timer):
+            if timer is not None:
+                timer.destroy()
+        rtf = self.params["real_time_factor"]
+        step_s = 0.0 if rtf == 0.0 else min(max(self._dt_s / rtf, 0.0005), 0.01)
+        self._step_timer = self.create_timer(step_s, self._tick, clock=self._steady)
+        self._fallback_timer = None
+        if self._lockstep is not None:
+            fallback_s = min(max(self._lockstep.timeout_s / 10.0, 0.001), 0.05)
+            if rtf > 0.0:
+                fallback_s = min(fallback_s, step_s)
+            self._fallback_timer = self.create_timer(fallback_s, self._tick, clock=self._steady)
+        self._sync_step_timer()
+
+    def _sync_step_timer(self) -> None:
+        """Step timer on while stepping is possible; in lockstep only while no stream is awaited."""
+        free = not (self._paused or self._stopped or self._ended()) and (
+            self._lockstep is None or not self._lockstep.awaited
+        )
+        if free == self._step_timer.is_canceled():
+            if free:
+                self._step_timer.reset()
+            else:
+                self._step_timer.cancel()
+
+    def _on_params(self, changes: dict[str, Any]) -> None:
+        self.params.update(changes)
+        if "command_timeout_s" in changes:
+            self._gate.timeout_s = changes["command_timeout_s"]
+        if "real_time_factor" in changes:
+            self._pacer = Pacer(changes["real_time_factor"])
+        if {"mode", "lockstep_topics", "lockstep_timeout_s"} & changes.keys():
+            old = self._lockstep
+            self._lockstep = self._make_lockstep(self.params)
+            if self._lockstep is not None and old is not None:
+                self._lockstep.stalls = old.stalls
+            if self._lockstep is not None:
+                self._lockstep.published(self.backend.now_s(), time.monotonic())
+            self._pacer.reset()
+        if {"mode", "real_time_factor", "lockstep_topics", "lockstep_timeout_s"} & changes.keys():
+            self._make_timers()
+
+    # -- inputs -------------------------------------------------------------------------------
+
+    def _on_command(self, msg: Any, stream: str, cls: type) -> None:
+        try:
+            command = cls.from_msg(msg)
+        except MalformedMessageError as exc:
+            self._malformed[stream] += 1
+            self.get_logger().warning(f"ignored malformed {stream}: {exc}", throttle_duration_sec=5)
+            self._check_diagnostics()
+            return
+        self._gate.accept(command, self.backend.now_s())
+        if self._lockstep is not None and self._lockstep.answer(
+            stream, stamp_to_s(msg.header.stamp)
+        ):
+            self._tick()
+
+    def _on_e_stop(self, msg: Any) -> None:
+        if self._gate.set_e_stop(bool(msg.data)):
+            self._log_events()
+            self._check_diagnostics()
+
+    def _on_enable(self, request: SetBool.Request, response: SetBool.Response):
+        self._gate.set_enabled(bool(request.data))
+        self._log_events()
+        self._check_diagnostics()
+        response.success = True
+        response.message = "armed" if self._gate.enabled else "disarmed"
+        return response
+
+    # -- the loop -----------------------------------------------------------------------------
+
+    def now_s(self) -> float:
+        """Backend time, s."""
+        return self.backend.now_s()
+
+    @property
+    def paused(self) -> bool:
+        """While True the loop does not step (commands are still received)."""
+        return self._paused
+
+    @paused.setter
+    def paused(self, value: bool) -> None:
+        """Resuming publishes the current state again, for the controllers to answer."""
+        resumed = self._paused and not value
+        self._paused = bool(value)
+        self._pacer.reset()
+        if resumed and not self._stopped:
+            self._publish_sample(self.backend.read())
+        self._sync_step_timer()
+
+    @property
+    def lockstep_stalls(self) -> int:
+        """How often the lockstep fallback stepped without all answers (0 when free-running)."""
+        return 0 if self._lockstep is None else self._lockstep.stalls
+
+    @property
+    def end_time_s(self) -> float | None:
+        """The loop stops stepping once backend time reaches this, s (None = run forever)."""
+        return self._end_time_s
+
+    @end_time_s.setter
+    def end_time_s(self, value: float | None) -> None:
+        self._end_time_s = value
+        self._sync_step_timer()
+
+    def _ended(self) -> bool:
+        end = self._end_time_s
+        return end is not None and self.backend.now_s() >= end - 1e-9
+
+    def _tick(self) -> None:
+        try:
+            self._step_burst()
+        finally:
+            if self._step_timer is not None:
+                self._sync_step_timer()
+
+    def _step_burst(self) -> None:
+        start = time.monotonic()
+        wall = start
+        while not (self._paused or self._stopped or self._ended()) and self.context.ok():
+            now = self.backend.now_s()
+            if not self._pacer.allowed(wall, now):
+                return
+            if self._lockstep is not None:
+                decision = self._lockstep.decide(wall)
+                if decision is Decision.WAIT:
+                    return
+                if decision is Decision.STALL:
+                    self.get_logger().warning(
+                        f"lockstep: no answer on {sorted(self._lockstep.absent)} within "
+                        f"{self._lockstep.timeout_s} s; stepping without them until they answer",
+                        throttle_duration_sec=5,
+                    )
+                    self._check_diagnostics()
+            self._cycle()
+            wall = time.monotonic()
+            if self._pacer.rtf > 0.0 or wall - start > _BURST_S:
+                return
+
+    def _cycle(self) -> None:
+        try:
+            self.backend.write(self._gate.command(self.backend.now_s()))
+            self.backend.advance(self._dt_s)
+            sample = self.backend.read()
+        except Exception as exc:  # a failing backend must not take the node down
+            self._backend_errors += 1
+            self.get_logger().error(
+                f"backend error: {exc!r}\n{traceback.format_exc()}", throttle_duration_sec=5
+            )
+            self._check_diagnostics()
+            return
+        self.cycles += 1
+        self._publish_sample(sample)
+        if self._gate.has_events:
+            self._log_events()
+            self._check_diagnostics()
+
+    def _publish(self, topic: str, msg: Any) -> None:
+        pub = self._pubs.get(topic)
+        if pub is None:
+            spec = TOPICS[topic]
+            pub = self._pubs[topic] = self.create_publisher(spec.msg_type, spec.name, spec.qos)
+        try:
+            pub.publish(msg)
+        except Exception:
+            if self.context.ok():
+                raise
+            # The context was shut down (SIGINT) while this callback ran: drop the message.
+
+    def _publish_sample(self, sample: BackendSample) -> None:
+        if self.backend.simulated:
+            self._publish(Topics.CLOCK, ClockMsg(clock=s_to_stamp(self.backend.now_s())))
+        self._publish(Topics.JOINT_STATES, sample.state.to_msg())
+        if sample.imu is not None:
+            self._publish(Topics.IMU, sample.imu.to_msg())
+        if sample.pose is not None:
+            self._publish(Topics.GROUND_TRUTH_POSE, sample.pose.to_msg())
+        if sample.contacts is not None:
+            self._publish(Topics.GROUND_TRUTH_CONTACTS, sample.contacts.to_msg())
+        if self._lockstep is not None:
+            self._lockstep.published(sample.state.stamp_s, time.monotonic())
+
+    def _publish_description(self) -> None:
+        describe = getattr(self.backend, "robot_description", None)
+        urdf = describe() if callable(describe) else None
+        if urdf:
+            self._publish(Topics.ROBOT_DESCRIPTION, String(data=urdf))
+
+    def _log_events(self) -> None:
+        for event in self._gate.drain_events():
+            self.get_logger().warning(event)
+
+    # -- diagnostics --------------------------------------------------------------------------
+
+    def diagnostics(self) -> list[Diagnostic]:
+        """This bridge's own statuses followed by the backend's."""
+        prefix = f"omnicrawler/{self.get_name()}: "
+        now = self.backend.now_s()
+        gate = self._gate
+
+        values: dict[str, str] = {}
+        for stream in STREAMS:
+            values[f"{stream}.status"] = gate.status(stream).value
+            values[f"{stream}.age_s"] = f"{gate.age_s(stream, now):.3f}"
+            values[f"{stream}.timeouts"] = str(gate.timeouts(stream))
+        timed_out = [s for s in STREAMS if gate.status(s) is StreamStatus.TIMED_OUT]
+        watchdog = Diagnostic(
+            prefix + "watchdog",
+            Level.WARN if timed_out else Level.OK,
+            f"no commands on {timed_out}: actuators zeroed" if timed_out else "commands fresh",
+            values | {"command_timeout_s": str(gate.timeout_s)},
+        )
+
+        if gate.e_stop:
+            safety = (Level.ERROR, "e-stop latched: safe state")
+        elif not gate.enabled:
+            safety = (Level.WARN, "disarmed: safe state")
+        else:
+            safety = (Level.OK, "armed")
+        safety_status = Diagnostic(prefix + "safety", *safety)
+
+        new_bad = {s: self._malformed[s] - self._seen_malformed[s] for s in STREAMS}
+        bad = {s: n for s, n in new_bad.items() if n}
+        inputs = Diagnostic(
+            prefix + "inputs",
+            Level.WARN if bad else Level.OK,
+            f"malformed messages ignored: {bad}" if bad else "no malformed messages",
+            {f"{s}.malformed": str(self._malformed[s]) for s in STREAMS},
+        )
+
+        wall = time.monotonic()
+        mark_wall, mark_sim, mark_cycles = self._rate_mark
+        elapsed = max(wall - mark_wall, 1e-9)
+        new_errors = self._backend_errors - self._seen_backend_errors
+        loop_values = {
+            "mode": self.params["mode"],
+            "backend_time_s": f"{now:.4f}",
+            "cycles": str(self.cycles),
+            "cycle_rate_hz": f"{(self.cycles - mark_cycles) / elapsed:.1f}",
+            "real_time_factor": f"{(now - mark_sim) / elapsed:.3f}",
+            "target_real_time_factor": str(self.params["real_time_factor"]),
+            "pacer_overruns": str(self._pacer.overruns),
+            "backend_errors": str(self._backend_errors),
+        }
+        loop_level, loop_msg = Level.OK, "stepping"
+        if new_errors:
+            loop_level, loop_msg = Level.ERROR, f"{new_errors} backend error(s): see the log"
+        if self._lockstep is not None:
+            lock = self._lockstep
+            loop_values |= {
+                "lockstep_stalls": str(lock.stalls),
+                "lockstep_awaited": ",".join(lock.awaited),
+                "lockstep_absent": ",".join(sorted(lock.absent)),
+            }
+            if lock.absent and loop_level is Level.OK:
+                loop_level = Level.WARN
+                loop_msg = f"lockstep: {sorted(lock.absent)} stopped answering; not awaited"
+        loop = Diagnostic(prefix + "loop", loop_level, loop_msg, loop_values)
+        return [watchdog, safety_status, inputs, loop, *self.backend.diagnostics()]
+
+    def _check_diagnostics(self) -> None:
+        """Publish /diagnostics when a level changed or the period has passed."""
+        if self._stopped:
+            return
+        entries = self.diagnostics()
+        levels = {e.name: e.level for e in entries}
+        wall = time.monotonic()
+        if levels == self._diag_levels and wall - self._diag_wall_s < (
+            1.0 / self.params["diagnostics_rate_hz"]
+        ):
+            return
+        self._publish(Topics.DIAGNOSTICS, diagnostic_array(self.backend.now_s(), entries))
+        self._diag_levels, self._diag_wall_s = levels, wall
+        self._rate_mark = (wall, self.backend.now_s(), self.cycles)
+        self._seen_malformed = dict(self._malformed)
+        self._seen_backend_errors = self._backend_errors
+
+    # -- teardown -----------------------------------------------------------------------------
+
+    def shutdown(self) -> None:
+        """Command the safe state and stop the backend (idempotent)."""
+        if self._stopped:
+            return
+        self._stopped = True
+        self._sync_step_timer()
+        try:
+            self.backend.stop()
+        except Exception as exc:
+            self.get_logger().error(f"backend stop failed: {exc!r}")
