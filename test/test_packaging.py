@@ -77,3 +77,40 @@ def test_package_xml_is_format_3_ament_python():
         "rosgraph_msgs",
     ):
         assert f"<exec_depend>{dep}</exec_depend>" in xml
+
+
+def test_launch_file_names_real_executables_and_configs():
+    # launch/launch_ros are not on PyPI, so the launch file is checked by reading it.
+    import ast
+
+    tree = ast.parse((ROOT / "launch" / "crawler.launch.py").read_text())
+    strings = {
+        n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)
+    }
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+    executables = {
+        kw.value.value
+        for call in calls
+        for kw in call.keywords
+        if kw.arg == "executable" and isinstance(kw.value, ast.Constant)
+    }
+    executables |= {
+        call.args[0].value
+        for call in calls
+        if getattr(call.func, "id", "") == "_controller" and isinstance(call.args[0], ast.Constant)
+    }
+    scripts = set(_console_scripts())
+    assert {
+        "sim_bridge",
+        "hw_bridge",
+        "teleop",
+        "module_sync",
+        "roll_alignment",
+        "sea_torque_controller",
+    } <= executables
+    assert executables <= scripts
+    for name in (s for s in strings if s.endswith(".yaml") and s != ".yaml"):
+        assert (ROOT / "config" / name).is_file(), name
+    for pad in ("teleop_xbox", "teleop_ps"):
+        assert (ROOT / "config" / f"{pad}.yaml").is_file()
+    assert {"backend", "scenario", "pad"} <= strings
