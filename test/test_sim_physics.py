@@ -106,8 +106,9 @@ def test_too_little_friction_slips_without_crashing() -> None:
     try:
         rec = record(backend, 1.0, speed_mps=0.1)
         slip = rec.array("slip_mps")
+        inside = np.array(rec.in_pipe)
         assert rec.axial_m[-1] < -0.05
-        assert np.max(slip) > 0.1  # track speed minus ground speed, m/s
+        assert np.all(slip[inside].max(axis=0) > 0.1)  # track minus ground speed, every module
         assert np.all(np.isfinite(slip)) and np.all(np.isfinite(backend.read().state.position))
     finally:
         backend.stop()
@@ -173,5 +174,20 @@ def test_scenario_runs_inside_the_pipe(name: str) -> None:
         if "front_contact_dip" in expect:
             front = rec.array("normal_n")[round(1.5 / 0.01) :, 0]
             assert front.min() < expect["front_contact_dip"] * front.max()
+    finally:
+        backend.stop()
+
+
+@pytest.mark.slow
+def test_bend_passed_open_loop_with_the_zigzag_in_the_bend_plane() -> None:
+    """bend_90 at roll 0: crawling at 0.1 m/s with the SEAs at constant torque, the robot gets
+    through the 90° bend into the horizontal run (no bend controller involved)."""
+    expect = load_scenario("bend_90").expect
+    backend = _started("bend_90", physics_hz=240.0)
+    try:
+        rec = record(backend, expect["passes_bend_s"], speed_mps=0.1)
+        tangent = backend.pipe_axis_at(backend.read().pose.position)[1]
+        assert abs(tangent[2]) < 0.1  # base_link is in the horizontal run
+        assert all(rec.in_pipe)
     finally:
         backend.stop()

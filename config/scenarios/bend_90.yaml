@@ -17,4 +17,5 @@ scenario:
     holds: true
     min_advance_m: 0.35
     front_tilt_deg: 20.0            # module 1 has turned into the bend by then
+    passes_bend_s: 10.0             # crawling at 0.1 m/s, base_link reaches the horizontal run
     stays_in_pipe_s: 5.0            # 1 s holding + 4 s crawling at 0.1 m/s, always inside

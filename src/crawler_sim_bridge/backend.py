@@ -731,8 +731,8 @@ class SimBackend(Backend):
     ) -> Path:
         """Render the robot in its pipe to a PNG with pybullet's TinyRenderer (works headless).
 
-        The camera looks at base_link across the zig-zag plane with the pipe axis up; the pipe
-        wall on the camera side is cut away. Returns the path written.
+        The camera looks at the pipe axis across the zig-zag plane (slightly from above), the
+        pipe axis up in the image; the wall on the camera side is cut away. Returns the path.
 
         Raises:
             SimError: not started. ValueError: a non-positive size or distance.
@@ -749,7 +749,8 @@ class SimBackend(Backend):
             np.asarray(pos) + rot[:, 2] * (self.diameter_m - self.model.robot.module_diameter_m) / 2
         )
         side = rot[:, 1]
-        eye = target + side * distance_m
+        # Slightly from the modules-1/3 side and from above, to show the pipe's curvature.
+        eye = target + (side + 0.25 * rot[:, 2] + 0.15 * rot[:, 0]) * distance_m
         assert self.world is not None
         visuals = add_pipe_visuals(self._client, self.world, cutaway=side)
         try:

@@ -249,8 +249,65 @@ def slip_scan(model: str, mus: list[float], hz: float = 1000.0) -> list[dict[str
     return rows
 
 
-def _tables(hz: float) -> dict:
+def _run(scenario: str, hz: float, steps: list[tuple[float, dict]], **kwargs) -> tuple:
+    backend = SimBackend(scenario, physics_hz=hz, **kwargs)
+    backend.start()
+    try:
+        rec = Record()
+        for duration, command in steps:
+            record(backend, duration, out=rec, **command)
+        return rec, backend.diameter_m / backend.model.robot.module_diameter_m
+    finally:
+        backend.stop()
+
+
+def _acceptance(hz: float) -> dict:
+    """The numbers behind the acceptance tests (docs/simulation.md, "Results")."""
     out: dict = {}
+    springs = {"j2": {"mode": "spring"}, "j3": {"mode": "spring"}}
+    for label, joints in (("springs", springs), ("seas", {})):
+        rec, _ = _run(
+            "vertical_acrylic", hz, [(6.0, {})], preload_from=("freebody", 0.7, 1.2), joints=joints
+        )
+        x = rec.array("axial_m")
+        out[f"hold_{label}"] = {"sag_mm": 1000 * x[99], "drift_5s_mm": 1000 * (x[-1] - x[99])}
+    for rate in (1000.0, 240.0):
+        for ff in (True, False):
+            rec, _ = _run(
+                "vertical_acrylic",
+                rate,
+                [(0.5, {"feedforward": ff}), (3.0, {"speed_mps": 0.1, "feedforward": ff})],
+            )
+            out[f"climb_{rate:g}hz_ff_{ff}"] = {
+                "mean_speed_mps": rec.mean_speed_mps(1.5),
+                "max_slip_mps": float(rec.array("slip_mps").max()),
+            }
+        rec, _ = _run("vertical_acrylic", rate, [(0.5, {}), (3.0, {"speed_mps": -0.1})])
+        out[f"descend_{rate:g}hz"] = {"mean_speed_mps": rec.mean_speed_mps(1.5)}
+    rec, _ = _run("vertical_acrylic", hz, [(1.0, {"speed_mps": 0.1})], mu=0.35)
+    inside = np.array(rec.in_pipe)
+    out["low_mu_0.35"] = {
+        "left_pipe_at_s": rec.t_s[int(np.argmin(inside))] if not inside.all() else None,
+        "max_slip_in_pipe_mps": float(rec.array("slip_mps")[inside].max()),
+    }
+    for target in (30.0, 90.0):
+        ratio = 0.075 / 0.050
+        rec, ratio = _run(
+            "vertical_acrylic",
+            hz,
+            [(0.3, {}), (math.radians(target) * ratio, {"roll_radps": -1.0}), (0.5, {})],
+        )
+        roll = np.degrees(rec.array("roll_rad"))
+        out[f"roll_{target:g}deg"] = {
+            "rolled_deg": float(roll[-1] - roll[0]),
+            "min_normal_n": float(rec.array("normal_n").min()),
+            "axial_drift_mm": 1000 * (rec.axial_m[-1] - rec.axial_m[0]),
+        }
+    return out
+
+
+def _tables(hz: float) -> dict:
+    out: dict = {"acceptance": _acceptance(hz)}
     params = SimBackend("vertical_acrylic").model.robot
     for model in statics.MODELS:
         res = statics.solve(params, statics.PipeCase(0.075, 0.7), model=model)
