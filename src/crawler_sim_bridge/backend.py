@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import pybullet
 
+from crawler_control import statics
 from crawler_control.config import RobotParams, load_yaml
 from crawler_msgs_py.backend import Backend, BackendSample
 from crawler_msgs_py.messages import (
@@ -41,6 +42,7 @@ from crawler_msgs_py.messages import (
     Level,
     RobotCommand,
     RobotState,
+    SeaCommand,
 )
 from crawler_msgs_py.names import (
     DRIVE_JOINTS,
@@ -154,6 +156,11 @@ class SimBackend(Backend):
             torques of `crawler_control.statics.solve` for the start pipe (stiffness τ/Δθ as the
             paper); default: the scenario's ``robot.preload_from``, else the paper's stiffness
             (``springs.stiffness_nm_per_deg``) wound by the geometric wind-up.
+
+    Raises:
+        ValueError: a bad rate, μ or joint override (the message names it).
+        crawler_sim_bridge.scenario.ScenarioError: unknown or malformed scenario.
+        SimError: ``preload_from`` has no feasible statics solution.
     """
 
     simulated = True
@@ -204,8 +211,6 @@ class SimBackend(Backend):
     def _resolve_joints(
         self, overrides: Mapping[str, Mapping[str, Any]], preload_from
     ) -> tuple[JointSetup, ...]:
-        from crawler_control import statics
-
         params = self.model.robot
         windup = np.array(statics.windup_deg(params, self.diameter_m))
         if preload_from is None:
@@ -268,8 +273,6 @@ class SimBackend(Backend):
     def initial_command(self) -> RobotCommand:
         """What the actuators do before the first `write`: drives at zero speed, SEAs holding
         their start preload (as if their torque loop had been running)."""
-        from crawler_msgs_py.messages import SeaCommand
-
         return RobotCommand(sea=SeaCommand(effort=self.sea_hold_effort_nm))
 
     def robot_description(self) -> str:
