@@ -192,6 +192,13 @@ def test_robot_description_is_the_installed_urdf(sim: SimBackend) -> None:
     assert sim.robot_description() == repo_urdf_path().read_text(encoding="utf-8")
 
 
+def test_gui_without_a_display_is_refused(monkeypatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.setattr("sys.platform", "linux")
+    with pytest.raises(SimError, match="DISPLAY"):
+        SimBackend("horizontal", gui=True).start()
+
+
 def test_injected_client_is_used_and_kept() -> None:
     client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
     try:

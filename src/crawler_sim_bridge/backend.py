@@ -296,7 +296,8 @@ class SimBackend(Backend):
         """Build the world and place the robot.
 
         Raises:
-            SimError: already started, or the injected client is not a BulletClient.
+            SimError: already started, the injected client is not a BulletClient, or
+                ``gui=True`` without a display.
         """
         if self._started:
             raise SimError("SimBackend.start: already started")
@@ -308,6 +309,9 @@ class SimBackend(Backend):
         else:
             from pybullet_utils import bullet_client
 
+            if self._gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+                # pybullet would print "cannot connect to X server" and exit the process.
+                raise SimError("gui=True needs a display, and DISPLAY is not set")
             mode = pybullet.GUI if self._gui else pybullet.DIRECT
             with _stdout_to_stderr():  # pybullet prints "argv[0]=" on stdout when connecting
                 client = bullet_client.BulletClient(connection_mode=mode)
