@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from crawler_control import run as run_command
 from crawler_control import statics
 from crawler_control.config import RobotParams
 
@@ -299,6 +300,12 @@ SUBCOMMANDS: list[Subcommand] = [
         "joint torques and spring stiffness from the statics optimiser",
         _add_stiffness_arguments,
         _run_stiffness,
+    ),
+    Subcommand(
+        "run",
+        "run a scenario: the bridge and the controllers in one process",
+        run_command.add_arguments,
+        run_command.handler,
     ),
 ]
 

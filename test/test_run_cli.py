@@ -1,0 +1,150 @@
+"""``omnicrawler run``: the climb summary (pure), argument errors, and real runs as a process."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crawler_control.cli import main
+from crawler_control.run import ClimbMonitor
+from crawler_msgs_py.messages import ContactTruth, Diagnostic, Level
+
+ROOT = Path(__file__).parents[1]
+FIELDS = {
+    "scenario": str,
+    "backend": str,
+    "sim_time_s": float,
+    "climbed_m": float,
+    "mean_speed_mps": float,
+    "max_slip_m": float,
+    "fell": bool,
+    "faults": list,
+}
+
+
+def _feed(monitor: ClimbMonitor, t, x, slip=0.0, normal=2.0):
+    for ti, xi in zip(t, x, strict=True):
+        monitor.add_contacts(
+            ContactTruth(xi, np.full(3, normal), np.zeros(3), np.full(3, slip)), float(ti)
+        )
+
+
+@pytest.mark.parametrize(
+    ("speed", "path", "fell"),
+    [
+        (0.1, lambda t: 0.1 * t, False),  # climbs as commanded
+        (0.1, lambda t: np.minimum(0.1 * t, 0.05) - np.maximum(0.0, t - 0.5) * 0.2, True),
+        (0.1, lambda t: -0.04 * t, False),  # slid back 4 cm: below the 5 cm threshold
+        (0.0, lambda t: -0.2 * t, True),  # holding, but slides down 20 cm
+        (-0.1, lambda t: -0.1 * t, False),  # descends as commanded
+        (-0.1, lambda t: -0.2 * t, True),  # descends twice as fast: lost grip
+    ],
+)
+def test_fell_table(speed, path, fell):
+    monitor = ClimbMonitor(speed)
+    t = np.linspace(0.0, 1.0, 1001)
+    _feed(monitor, t, path(t))
+    report = monitor.report()
+    assert report["fell"] is fell
+    assert report["climbed_m"] == pytest.approx(path(t)[-1], abs=1e-6)
+    assert any(f.startswith("fell") for f in report["faults"]) is fell
+
+
+def test_slip_is_the_integral_of_the_slip_velocity_and_the_mean_speed_the_net_rate():
+    monitor = ClimbMonitor(0.1)
+    t = np.linspace(0.0, 2.0, 201)
+    _feed(monitor, t, 0.05 * t, slip=0.05)
+    report = monitor.report()
+    assert report["max_slip_m"] == pytest.approx(0.1, rel=1e-6)
+    assert report["mean_speed_mps"] == pytest.approx(0.05, rel=1e-6)
+
+
+def test_lost_contact_counts_only_after_contact_was_made_and_lasting():
+    monitor = ClimbMonitor(0.1)
+    _feed(monitor, [0.0], [0.0], normal=0.0)  # before the first step: no contact yet
+    _feed(monitor, np.arange(1, 20) * 1e-3, np.zeros(19))
+    _feed(monitor, 0.02 + np.arange(50) * 1e-3, np.zeros(50), normal=0.0)  # 50 ms gap
+    assert not any("contact" in f for f in monitor.faults())
+    _feed(monitor, 0.07 + np.arange(200) * 1e-3, np.zeros(200), normal=0.0)
+    assert "lost wall contact at t = 0.020 s" in monitor.faults()
+
+
+def test_warnings_and_errors_from_diagnostics_become_faults_once():
+    monitor = ClimbMonitor(0.1)
+    for t in (1.0, 2.0):
+        monitor.add_diagnostic(Diagnostic("omnicrawler/x: a", Level.WARN, f"late {t}"), t)
+    monitor.add_diagnostic(Diagnostic("omnicrawler/x: b", Level.OK, "fine"), 1.0)
+    assert "WARN: omnicrawler/x: a: late 1.0" in monitor.faults()
+    assert not any("x: b" in f for f in monitor.faults())
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--scenario", "no_such_pipe"], "valid: bend_90, diameter_step"),
+        (["--duration", "-1"], "--duration: must be a finite number >= 0"),
+        (["--speed", "nan"], "--speed: must be finite"),
+        (["--backend", "gazebo"], "choose from 'can', 'can-emulated', 'sim'"),
+        (["--scenario", "missing/file.yaml"], "unknown scenario"),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(argv, needle, capsys):
+    assert main(["run", *argv]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1
+
+
+def _run(args, **kwargs):
+    return subprocess.Popen(
+        [str(Path(sys.executable).with_name("omnicrawler")), "run", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=dict(os.environ),  # conftest: loopback discovery and this run's domain id
+        **kwargs,
+    )
+
+
+@pytest.mark.ros
+@pytest.mark.multiprocess
+def test_run_json_climbs_and_writes_the_plot(tmp_path):
+    scenario = tmp_path / "my_pipe.yaml"  # a user's own scenario file, by path
+    shutil.copy(ROOT / "config" / "scenarios" / "vertical_acrylic.yaml", scenario)
+    plot = tmp_path / "climb.png"
+    child = _run(["--scenario", str(scenario), "--duration", "1.0", "--json", "--plot", str(plot)])
+    out, err = child.communicate(timeout=60)
+    assert child.returncode == 0, err.decode()
+    report = json.loads(out)  # exactly one JSON object on stdout: pybullet's prints are not
+    for key, kind in FIELDS.items():
+        assert isinstance(report[key], kind), key
+    assert report["scenario"] == "my_pipe" and report["backend"] == "sim"
+    assert report["sim_time_s"] == pytest.approx(1.0)
+    assert 0.07 < report["climbed_m"] < 0.11  # open loop at 0.1 m/s, after the start-up
+    assert report["fell"] is False
+    assert report["lockstep_stalls"] == 0
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.ros
+@pytest.mark.multiprocess
+def test_run_sigint_ends_early_with_a_summary_and_exit_130():
+    child = _run(["--duration", "60", "--json"])
+    try:
+        time.sleep(4.0)
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=30)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.communicate()
+    assert child.returncode == 130, err.decode()
+    report = json.loads(out)
+    assert "interrupted" in report["faults"]
+    assert 0.0 < report["sim_time_s"] < 60.0
+    assert b"Traceback" not in err
