@@ -249,14 +249,14 @@ def slip_scan(model: str, mus: list[float], hz: float = 1000.0) -> list[dict[str
     return rows
 
 
-def _run(scenario: str, hz: float, steps: list[tuple[float, dict]], **kwargs) -> tuple:
+def _run(scenario: str, hz: float, steps: list[tuple[float, dict]], **kwargs) -> Record:
     backend = SimBackend(scenario, physics_hz=hz, **kwargs)
     backend.start()
     try:
         rec = Record()
         for duration, command in steps:
             record(backend, duration, out=rec, **command)
-        return rec, backend.diameter_m / backend.model.robot.module_diameter_m
+        return rec
     finally:
         backend.stop()
 
@@ -266,14 +266,14 @@ def _acceptance(hz: float) -> dict:
     out: dict = {}
     springs = {"j2": {"mode": "spring"}, "j3": {"mode": "spring"}}
     for label, joints in (("springs", springs), ("seas", {})):
-        rec, _ = _run(
+        rec = _run(
             "vertical_acrylic", hz, [(6.0, {})], preload_from=("freebody", 0.7, 1.2), joints=joints
         )
         x = rec.array("axial_m")
         out[f"hold_{label}"] = {"sag_mm": 1000 * x[99], "drift_5s_mm": 1000 * (x[-1] - x[99])}
     for rate in (1000.0, 240.0):
         for ff in (True, False):
-            rec, _ = _run(
+            rec = _run(
                 "vertical_acrylic",
                 rate,
                 [(0.5, {"feedforward": ff}), (3.0, {"speed_mps": 0.1, "feedforward": ff})],
@@ -282,17 +282,18 @@ def _acceptance(hz: float) -> dict:
                 "mean_speed_mps": rec.mean_speed_mps(1.5),
                 "max_slip_mps": float(rec.array("slip_mps").max()),
             }
-        rec, _ = _run("vertical_acrylic", rate, [(0.5, {}), (3.0, {"speed_mps": -0.1})])
+        rec = _run("vertical_acrylic", rate, [(0.5, {}), (3.0, {"speed_mps": -0.1})])
         out[f"descend_{rate:g}hz"] = {"mean_speed_mps": rec.mean_speed_mps(1.5)}
-    rec, _ = _run("vertical_acrylic", hz, [(1.0, {"speed_mps": 0.1})], mu=0.35)
+    rec = _run("vertical_acrylic", hz, [(1.0, {"speed_mps": 0.1})], mu=0.35)
     inside = np.array(rec.in_pipe)
     out["low_mu_0.35"] = {
         "left_pipe_at_s": rec.t_s[int(np.argmin(inside))] if not inside.all() else None,
         "max_slip_in_pipe_mps": float(rec.array("slip_mps")[inside].max()),
     }
+    sim = SimBackend("vertical_acrylic")
+    ratio = sim.diameter_m / sim.model.robot.module_diameter_m  # roll joint angle per robot roll
     for target in (30.0, 90.0):
-        ratio = 0.075 / 0.050
-        rec, ratio = _run(
+        rec = _run(
             "vertical_acrylic",
             hz,
             [(0.3, {}), (math.radians(target) * ratio, {"roll_radps": -1.0}), (0.5, {})],
