@@ -6,6 +6,7 @@ what the bridge reported on /diagnostics.
 """
 
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -311,3 +312,69 @@ def test_runtime_parameters_are_validated(rig):
     assert bridge.get_parameter("command_timeout_s").value == 0.2
     assert bridge.set_parameters([Parameter("command_timeout_s", value=0.5)])[0].successful
     assert bridge.params["command_timeout_s"] == 0.5
+
+
+def _sim_bridge_specs():
+    from crawler_control.bridge_node import BRIDGE_SPECS
+    from crawler_sim_bridge.node import BACKEND_SPECS
+
+    return (*BRIDGE_SPECS, *BACKEND_SPECS)
+
+
+def test_yaml_holds_every_parameter_at_its_default():
+    from crawler_control.config import load_yaml
+
+    values = load_yaml("sim_bridge.yaml")["sim_bridge"]["ros__parameters"]
+    assert values == {s.name: s.default for s in _sim_bridge_specs()}
+
+
+def test_interfaces_doc_lists_every_parameter():
+    doc = (Path(__file__).parents[1] / "docs" / "interfaces.md").read_text()
+    section = doc.split("## Node: sim_bridge\n", 1)[1].split("\n## ", 1)[0]
+    assert [s.name for s in _sim_bridge_specs() if f"| `{s.name}` |" not in section] == []
+
+
+def test_sim_bridge_node_starts_from_its_yaml_and_rejects_other_backends(ros_context):
+    from crawler_control.config import config_dir
+    from crawler_sim_bridge.node import make_node
+
+    yaml_args = ["--ros-args", "--params-file", str(config_dir() / "sim_bridge.yaml")]
+    node = make_node(context=ros_context, cli_args=[*yaml_args, "-p", "scenario:=horizontal"])
+    try:
+        assert node.params["scenario"] == "horizontal" and node.params["mode"] == "free_run"
+        assert node.backend.scenario.name == "horizontal"
+        assert not node.set_parameters([Parameter("backend", value="can")])[0].successful
+    finally:
+        node.shutdown()
+        node.destroy_node()
+    with pytest.raises(ValueError, match="hw_bridge"):
+        make_node(context=ros_context, cli_args=[*yaml_args, "-p", "backend:=can-emulated"])
+
+
+def test_snapshot_service_renders_a_png(ros_context, tmp_path):
+    from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import Trigger
+
+    from crawler_msgs_py.names import Services
+    from crawler_sim_bridge.node import make_node
+
+    node = make_node(
+        context=ros_context,
+        parameter_overrides=[Parameter("snapshot_dir", value=str(tmp_path))],
+        paused=True,
+    )
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    client = node.create_client(Trigger, Services.SNAPSHOT)
+    try:
+        assert client.wait_for_service(timeout_sec=5.0)
+        future = client.call_async(Trigger.Request())
+        assert spin_until(executor, future.done, 30.0)
+        response = future.result()
+        assert response.success, response.message
+        png = tmp_path / Path(response.message).name
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    finally:
+        executor.shutdown()
+        node.shutdown()
+        node.destroy_node()

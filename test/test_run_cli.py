@@ -148,3 +148,30 @@ def test_run_sigint_ends_early_with_a_summary_and_exit_130():
     assert "interrupted" in report["faults"]
     assert 0.0 < report["sim_time_s"] < 60.0
     assert b"Traceback" not in err
+
+
+@pytest.mark.ros
+def test_lockstep_runs_are_deterministic():
+    from crawler_control.run import RunOptions, execute
+
+    opts = RunOptions("vertical_acrylic", 0.1, 0.3, "sim", "lockstep", 0.0, None, None, None, False)
+    first, second = execute(opts), execute(opts)
+    assert first.completed and second.completed
+    assert first.report["lockstep_stalls"] == second.report["lockstep_stalls"] == 0
+    assert len(first.monitor.t_s) == len(second.monitor.t_s) == 301  # every state recorded
+    assert first.monitor.axial_m == second.monitor.axial_m  # bit for bit
+    assert first.monitor.axial_m[-1] > 0.01
+
+
+def test_ground_truth_is_dated_by_its_cycles_state_whichever_arrives_first():
+    def sample(x):
+        return ContactTruth(x, np.full(3, 2.0), np.zeros(3), np.zeros(3))
+
+    monitor = ClimbMonitor(0.1)
+    monitor.add_contacts(sample(0.0))  # before any state: waits
+    monitor.set_time(0.0)
+    monitor.set_time(0.001)  # state first ...
+    monitor.add_contacts(sample(0.1))  # ... then its ground truth
+    monitor.add_contacts(sample(0.2))  # ground truth of the next cycle first ...
+    monitor.set_time(0.002)  # ... then its state
+    assert monitor.t_s == [0.0, 0.001, 0.002] and monitor.axial_m == [0.0, 0.1, 0.2]

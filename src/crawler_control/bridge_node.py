@@ -173,8 +173,10 @@ class BridgeNode(Node):
         self._seen_malformed = dict(self._malformed)
         self._seen_backend_errors = 0
         self._publish_description()
+        sample = self.backend.read()
+        self._create_publishers(sample)
         if not paused:
-            self._publish_sample(self.backend.read())
+            self._publish_sample(sample)
         self._step_timer = self._fallback_timer = None
         self._make_timers()
         self.create_timer(_DIAG_CHECK_S, self._check_diagnostics, clock=self._steady)
@@ -354,11 +356,30 @@ class BridgeNode(Node):
             self._log_events()
             self._check_diagnostics()
 
-    def _publish(self, topic: str, msg: Any) -> None:
+    def _publisher(self, topic: str) -> Any:
         pub = self._pubs.get(topic)
         if pub is None:
             spec = TOPICS[topic]
             pub = self._pubs[topic] = self.create_publisher(spec.msg_type, spec.name, spec.qos)
+        return pub
+
+    def _create_publishers(self, sample: BackendSample) -> None:
+        """Publishers of every topic this backend feeds, created before the first publication
+        so that subscribers can match them in time."""
+        optional = (
+            (Topics.CLOCK, self.backend.simulated),
+            (Topics.IMU, sample.imu is not None),
+            (Topics.GROUND_TRUTH_POSE, sample.pose is not None),
+            (Topics.GROUND_TRUTH_CONTACTS, sample.contacts is not None),
+        )
+        for topic in (Topics.JOINT_STATES, Topics.DIAGNOSTICS):
+            self._publisher(topic)
+        for topic, present in optional:
+            if present:
+                self._publisher(topic)
+
+    def _publish(self, topic: str, msg: Any) -> None:
+        pub = self._pubs.get(topic) or self._publisher(topic)
         try:
             pub.publish(msg)
         except Exception:

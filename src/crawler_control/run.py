@@ -73,6 +73,7 @@ class ClimbMonitor:
     state_t_s: list[float] = field(default_factory=list)
     joint_torque_nm: list[np.ndarray] = field(default_factory=list)
     _state_stamp_s: float | None = None
+    _pending: ContactTruth | None = None
     _slip_m: np.ndarray = field(default_factory=lambda: np.zeros(len(MODULES)))
     _max_slip_m: float = 0.0
     _best_m: float = -math.inf
@@ -83,16 +84,27 @@ class ClimbMonitor:
     _contact_lost_at_s: float | None = None
     _diagnostics: dict[str, Diagnostic] = field(default_factory=dict)
 
+    def set_time(self, t_s: float) -> None:
+        """The stamp of the newest state. It dates the ground-truth sample of the same cycle,
+        which carries no stamp and may arrive before or after its state."""
+        self._state_stamp_s = t_s
+        if self._pending is not None:
+            pending, self._pending = self._pending, None
+            self.add_contacts(pending)
+
     def add_state(self, state: RobotState) -> None:
-        self._state_stamp_s = state.stamp_s
+        """A state for the joint-torque record (also dates ground truth, see `set_time`)."""
         self.state_t_s.append(state.stamp_s)
         self.joint_torque_nm.append(state.select(PASSIVE_JOINTS, "effort"))
+        self.set_time(state.stamp_s)
 
     def add_contacts(self, contacts: ContactTruth, t_s: float | None = None) -> None:
-        """One ground-truth sample at ``t_s`` (default: the stamp of the newest state)."""
+        """One ground-truth sample at ``t_s`` (default: the newest state stamp not used yet;
+        without one the sample waits for the next state)."""
         t = self._state_stamp_s if t_s is None else t_s
         if t is None or (self.t_s and t <= self.t_s[-1]):
-            return  # undated or repeated: cannot be integrated
+            self._pending = contacts
+            return
         if self.t_s:
             self._slip_m += contacts.slip_velocity_mps * (t - self.t_s[-1])
             self._max_slip_m = max(self._max_slip_m, float(np.max(np.abs(self._slip_m))))
@@ -567,7 +579,7 @@ def _human(report: dict[str, Any]) -> str:
 
 
 @contextlib.contextmanager
-def _stdout_to_stderr() -> Iterator[None]:
+def stdout_to_stderr() -> Iterator[None]:
     """Send file descriptor 1 to stderr meanwhile: pybullet's C code prints on stdout, and
     ``--json`` promises exactly one JSON object there."""
     sys.stdout.flush()
@@ -587,7 +599,7 @@ def handler(args: argparse.Namespace) -> int:
     opts = RunOptions.from_args(args)
     progress = ProgressBar(opts.duration_s)
     try:
-        with _stdout_to_stderr():
+        with stdout_to_stderr():
             result = execute(opts, lambda t: progress.update(t, f"t = {t:.2f} s"))
     except BackendStartError as exc:
         print(

@@ -47,11 +47,16 @@ class CrawlCommander(Node):
 
 
 class RunRecorder(Node):
-    """Feeds ``monitor`` from the contract topics; counts what it could not parse."""
+    """Feeds ``monitor`` from the contract topics (joint states every ``state_period_s`` of
+    sim time, ground truth every sample); counts what it could not parse."""
 
-    def __init__(self, monitor: ClimbMonitor, **node_kwargs: Any) -> None:
+    def __init__(
+        self, monitor: ClimbMonitor, state_period_s: float = 0.01, **node_kwargs: Any
+    ) -> None:
         super().__init__("run_recorder", **node_kwargs)
         self.monitor = monitor
+        self.state_period_s = state_period_s
+        self._next_state_s = -1.0
         self.malformed = 0
         _sub(self, Topics.GROUND_TRUTH_CONTACTS, self._on_contacts)
         _sub(self, Topics.JOINT_STATES, self._on_state)
@@ -66,16 +71,21 @@ class RunRecorder(Node):
             return None
 
     def _on_contacts(self, msg: Any) -> None:
-        # The contacts message has no header: it is published right after /clock and
-        # joint_states of the same cycle, so the latest joint_states stamp dates it.
+        # No header: the monitor dates it with the joint_states stamp of the same cycle.
         contacts = self._parse(ContactTruth.from_msg, msg)
         if contacts is not None:
             self.monitor.add_contacts(contacts)
 
     def _on_state(self, msg: Any) -> None:
+        # Every stamp dates the contacts; the joint torques are only plotted: sample them.
+        stamp = stamp_to_s(msg.header.stamp)
+        if stamp < self._next_state_s:
+            self.monitor.set_time(stamp)
+            return
         state = self._parse(RobotState.from_msg, msg)
         if state is not None:
             self.monitor.add_state(state)
+            self._next_state_s = stamp + self.state_period_s
 
     def _on_diagnostics(self, msg: Any) -> None:
         for status in msg.status:

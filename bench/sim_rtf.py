@@ -1,0 +1,177 @@
+"""Simulation speed, raw and through the bridge; prints one JSON object.
+
+    ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=42 .venv/bin/python bench/sim_rtf.py
+
+The full robot in ``vertical_acrylic``, pinned to one core, at 1 kHz and 240 Hz physics:
+
+- ``raw``: the SimBackend loop write → advance(1 step) → read, no ROS;
+- ``bridge``: the sim bridge free-running as fast as possible (real_time_factor 0), one physics
+  step per cycle, publishing every topic each cycle (/clock, joint_states, imu, both ground
+  truth topics; /diagnostics at 1 Hz), on the SingleThreadedExecutor (what ``sim_bridge`` spins)
+  and on the EventsExecutor (what ``omnicrawler run`` uses);
+- ``bridge_250hz``: the same at 1 kHz physics publishing at 250 Hz (4 steps per cycle);
+- ``lockstep``: the ``omnicrawler run`` composition (bridge + crawl commander + recorder, one
+  EventsExecutor), every state answered before the next step.
+
+steps_per_s are physics steps per wall second, rtf sim time per wall time (median of ROUNDS
+interleaved runs of WINDOW_S each); ``ratio`` is bridge over raw. Targets (reported, not
+asserted): bridge >= 0.8 x raw, >= 4 x real time at 1 kHz.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import time
+from typing import Any
+
+SCENARIO = "vertical_acrylic"
+WINDOW_S = 1.5  # wall time per measurement
+ROUNDS = 3  # interleaved repeats; the median is reported
+
+
+def _pin_one_core() -> int | None:
+    """Run this process (and the DDS threads it starts later) on one core."""
+    if not hasattr(os, "sched_setaffinity"):
+        return None
+    core = max(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, {core})
+    return core
+
+
+def _rates(steps: float, sim_s: float, wall_s: float) -> dict[str, float]:
+    return {"steps_per_s": round(steps / wall_s, 1), "rtf": round(sim_s / wall_s, 3)}
+
+
+def raw(physics_hz: float) -> dict[str, float]:
+    from crawler_sim_bridge.backend import SimBackend
+
+    backend = SimBackend(SCENARIO, physics_hz=physics_hz)
+    backend.start()
+    try:
+        command = backend.initial_command()
+        dt = 1.0 / physics_hz
+        steps, start = 0, time.perf_counter()
+        while time.perf_counter() - start < WINDOW_S:
+            backend.write(command)
+            backend.advance(dt)
+            backend.read()
+            steps += 1
+        wall = time.perf_counter() - start
+        return _rates(steps, steps * dt, wall)
+    finally:
+        backend.stop()
+
+
+def _executor(kind: str, context: Any) -> Any:
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
+
+    return (
+        EventsExecutor(context=context)
+        if kind == "events"
+        else SingleThreadedExecutor(context=context)
+    )
+
+
+def bridge(physics_hz: float, publish_hz: float, executor_kind: str) -> dict[str, float]:
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from crawler_sim_bridge import node as sim_node
+
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context)
+    executor = _executor(executor_kind, context)
+    overrides = {
+        "physics_hz": physics_hz,
+        "publish_rate_hz": publish_hz,
+        "real_time_factor": 0.0,
+        "scenario": SCENARIO,
+    }
+    node = sim_node.make_node(
+        context=context,
+        parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()],
+        paused=True,
+    )
+    executor.add_node(node)
+    try:
+        sim0, start = node.now_s(), time.perf_counter()
+        node.paused = False
+        while time.perf_counter() - start < WINDOW_S:
+            executor.spin_once(timeout_sec=0.1)
+        wall = time.perf_counter() - start
+        sim = node.now_s() - sim0
+        return _rates(sim * physics_hz, sim, wall) | {"cycles_per_s": round(node.cycles / wall, 1)}
+    finally:
+        node.shutdown()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def lockstep(physics_hz: float) -> dict[str, Any]:
+    from crawler_control.run import RunOptions, execute
+
+    opts = RunOptions(
+        SCENARIO, 0.1, WINDOW_S, "sim", "lockstep", 0.0, physics_hz, physics_hz, None, False
+    )
+    report = execute(opts).report
+    rtf = report["real_time_factor"]
+    return {
+        "steps_per_s": round(rtf * physics_hz, 1),
+        "rtf": rtf,
+        "executor": report["executor"],
+        "stalls": report["lockstep_stalls"],
+    }
+
+
+def main() -> None:
+    from crawler_control.run import stdout_to_stderr
+
+    out: dict[str, Any] = {
+        "python": platform.python_version(),
+        "cpus": os.cpu_count(),
+        "pinned_core": _pin_one_core(),
+        "scenario": SCENARIO,
+        "window_s": WINDOW_S,
+        "rounds": ROUNDS,
+        "load_avg_1min": round(os.getloadavg()[0], 2),
+    }
+    with stdout_to_stderr():  # pybullet prints on stdout: keep it for the JSON
+        for hz in (1000.0, 240.0):
+            out[f"{int(hz)}hz"] = _row(hz)
+    print(json.dumps(out))
+
+
+def _median(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The run with the median steps/s (a whole row, so its fields stay consistent)."""
+    return sorted(runs, key=lambda r: r["steps_per_s"])[len(runs) // 2]
+
+
+def _row(hz: float) -> dict[str, Any]:
+    """Variants measured in interleaved rounds (other load on the machine hits all alike)."""
+    variants: dict[str, Any] = {
+        "raw": lambda: raw(hz),
+        "bridge_single": lambda: bridge(hz, hz, "single"),
+        "bridge_events": lambda: bridge(hz, hz, "events"),
+    }
+    if hz == 1000.0:
+        variants["bridge_250hz_single"] = lambda: bridge(hz, 250.0, "single")
+    runs: dict[str, list] = {name: [] for name in variants}
+    for _ in range(ROUNDS):
+        for name, measure in variants.items():
+            runs[name].append(measure())
+    row = {name: _median(r) for name, r in runs.items()}
+    base = row["raw"]["steps_per_s"]
+    for name in variants:
+        if name != "raw":
+            row[name]["ratio"] = round(row[name]["steps_per_s"] / base, 3)
+    row["lockstep_run"] = lockstep(hz)
+    return row
+
+
+if __name__ == "__main__":
+    sys.exit(main())
