@@ -11,6 +11,7 @@ process with one line and exit code 1.
 
 from __future__ import annotations
 
+import logging
 import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -61,8 +62,52 @@ def make_backend(params: Mapping[str, Any]) -> Backend:
     return EmulatedCanBackend(plant, config=config)
 
 
+class _ToRclpy(logging.Handler):
+    """Forwards the driver's log records (state transitions, logged once each) to the node."""
+
+    def __init__(self, logger: Any) -> None:
+        super().__init__(logging.INFO)
+        self._logger = logger
+
+    def emit(self, record: logging.LogRecord) -> None:
+        # one call site per severity: rclpy refuses to change a call site's severity
+        message = record.getMessage()
+        if record.levelno >= logging.ERROR:
+            self._logger.error(message)
+        elif record.levelno >= logging.WARNING:
+            self._logger.warning(message)
+        else:
+            self._logger.info(message)
+
+
 class HwBridgeNode(BridgeNode):
-    """BridgeNode that also tells the boards about e-stop and arming (frames on the bus)."""
+    """BridgeNode that also tells the boards about e-stop and arming (frames on the bus), and
+    logs the driver's events through its rclpy logger."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        import rclpy.logging
+
+        self._driver_log = logging.getLogger("crawler_hw_bridge")
+        self._log_handler = _ToRclpy(rclpy.logging.get_logger(kwargs.get("node_name", NODE_NAME)))
+        self._driver_log.addHandler(self._log_handler)
+        self._driver_log.setLevel(logging.INFO)
+        self._driver_log.propagate = False  # printed once, by rclpy
+        try:
+            super().__init__(*args, **kwargs)
+        except BaseException:  # incl. SIGINT during start: the boards still get the e-stop
+            backend = getattr(self, "backend", None)
+            if backend is not None:
+                backend.stop()
+            self._release_log()
+            raise
+
+    def _release_log(self) -> None:
+        self._driver_log.removeHandler(self._log_handler)
+        self._driver_log.propagate = True
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        self._release_log()
 
     def _on_e_stop(self, msg: Any) -> None:
         super()._on_e_stop(msg)
@@ -86,14 +131,23 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Exit codes: 0 after SIGINT/shutdown, 1 a CAN error at start, 2 bad parameters.
     """
+    import rclpy
+
     try:
         return spin_node(make_node, argv)
     except CrawlerCanError as exc:
-        import rclpy
-
         print(f"error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 1
+    except KeyboardInterrupt:  # SIGINT while starting (spin_node handles it while spinning)
+        rclpy.try_shutdown()
+        return 0
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT while starting: rclpy's handler shut the context down under the constructor
+        # (which has already sent the e-stop frame and stopped the backend)
+        return 0
 
 
 if __name__ == "__main__":

@@ -1,0 +1,58 @@
+"""End to end over CAN: EmulatedCanBackend (CanBackend + emulated boards + pybullet plant) climbs
+like the SimBackend alone under the same command stream."""
+
+import numpy as np
+import pytest
+
+from crawler_hw_bridge.codec import BoardState
+from crawler_hw_bridge.emulated import EmulatedCanBackend
+from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaCommand
+from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS
+
+pytest.importorskip("pybullet")
+from crawler_sim_bridge.backend import SimBackend
+
+RATE_HZ = 200.0
+DURATION_S = 3.0
+SPEED_MPS = 0.1
+
+
+def _climb(backend, plant) -> tuple[float, list]:
+    """Crawl up at SPEED_MPS with the SEAs holding their start preload; returns the axial
+    displacement (ground truth, m) and the diagnostics at WARN or above."""
+    backend.start()
+    try:
+        sprocket = SPEED_MPS / plant.model.robot.sprocket_radius_m
+        velocity = np.array([sprocket if j in DRIVE_JOINTS else 0.0 for j in MODULE_ACTUATORS])
+        command = RobotCommand(
+            ModuleCommand(velocity=velocity), SeaCommand(effort=plant.sea_hold_effort_nm)
+        )
+        for _ in range(round(DURATION_S * RATE_HZ)):
+            backend.write(command)
+            backend.advance(1.0 / RATE_HZ)
+        sample = backend.read()
+        problems = [d for d in backend.diagnostics() if d.level is not Level.OK]
+        return sample.contacts.axial_position_m, problems
+    finally:
+        backend.stop()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["vertical_acrylic", "vertical_glossy"])
+def test_emulated_can_climbs_like_the_sim(scenario):
+    sim = SimBackend(scenario)
+    sim_climb, sim_problems = _climb(sim, sim)
+    emulated = EmulatedCanBackend(scenario=scenario)
+    can_climb, can_problems = _climb(emulated, emulated.plant)
+    assert sim_climb > 0.2  # it really climbs (0.1 m/s for 3 s)
+    assert can_climb == pytest.approx(sim_climb, rel=0.05)
+    # no faults from the CAN path: every CAN status OK, and no plant status the sim alone lacks
+    assert [d for d in can_problems if d.name.startswith("omnicrawler/can")] == []
+    assert {d.name for d in can_problems} <= {d.name for d in sim_problems}
+    assert all(d.level is not Level.ERROR for d in sim_problems + can_problems)
+    assert {b.state for b in emulated.emulator.boards.values()} == {BoardState.ESTOP}  # stop()
+    codec = emulated.can.codec
+    board_rate = sum(1.0 / p for b in codec.boards for _, _, p in codec.cyclic(b))  # frames/s
+    expected = board_rate * (DURATION_S + emulated.bench_time_s)
+    assert codec.stats.rejected == 0 and codec.stats.clamped == 0
+    assert codec.stats.decoded == pytest.approx(expected, rel=0.02)  # every frame, on schedule
