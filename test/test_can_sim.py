@@ -1,5 +1,11 @@
 """End to end over CAN: EmulatedCanBackend (CanBackend + emulated boards + pybullet plant) climbs
-like the SimBackend alone under the same command stream."""
+like the SimBackend alone under the same command stream, directly and through `omnicrawler run`."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,8 +14,6 @@ from crawler_hw_bridge.codec import BoardState
 from crawler_hw_bridge.emulated import EmulatedCanBackend
 from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaCommand
 from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS
-
-pytest.importorskip("pybullet")
 from crawler_sim_bridge.backend import SimBackend
 
 RATE_HZ = 200.0
@@ -56,3 +60,37 @@ def test_emulated_can_climbs_like_the_sim(scenario):
     expected = board_rate * (DURATION_S + emulated.bench_time_s)
     assert codec.stats.rejected == 0 and codec.stats.clamped == 0
     assert codec.stats.decoded == pytest.approx(expected, rel=0.02)  # every frame, on schedule
+
+
+def _run(backend: str) -> dict:
+    exe = Path(sys.executable).with_name("omnicrawler")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    result = subprocess.run(
+        [
+            str(exe),
+            "run",
+            "--scenario",
+            "vertical_glossy",
+            "--backend",
+            backend,
+            "--duration",
+            "3",
+            "--json",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout)
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+@pytest.mark.multiprocess
+def test_omnicrawler_run_over_can_reaches_the_sim_outcome():
+    sim, can = _run("sim"), _run("can-emulated")
+    assert can["backend"] == "can-emulated" and sim["climbed_m"] > 0.2
+    assert can["climbed_m"] == pytest.approx(sim["climbed_m"], rel=0.05)
+    assert not can["fell"] and set(can["faults"]) <= set(sim["faults"])

@@ -89,6 +89,7 @@ class EmulatedCanBackend(Backend):
     def start(self) -> None:
         """Start the plant, power the boards up on the bench, open the host's bus."""
         self.plant.start()
+        self.can.write(self.initial_command())
         self._offset_s = -self.bench_time_s
         self.emulator.start()
         self.can.start()
@@ -135,6 +136,12 @@ class EmulatedCanBackend(Backend):
 
     def write(self, command: RobotCommand) -> None:
         self.can.write(command)
+
+    def initial_command(self) -> RobotCommand:
+        """The plant's command before any other (the sim's SEAs holding their start preload);
+        like every command it reaches the plant as CAN setpoints."""
+        initial = getattr(self.plant, "initial_command", None)
+        return initial() if callable(initial) else RobotCommand.zero()
 
     def diagnostics(self) -> list[Diagnostic]:
         return self.can.diagnostics() + self.plant.diagnostics()
