@@ -24,6 +24,7 @@ robot:
     no_load_speed_radps: 12.0             # ~115 rpm: the catalog's 450 rpm at 75.81:1 scaled by the ratio
     track_mass_kg: 0.02                   # chain + lugs of one module (estimate): the track's inertia
     encoder_counts_per_motor_rev: 12      # Pololu magnetic encoder, 12 CPR on the motor shaft
+    torque_constant_nm_per_a: 1.33        # at the sprocket: stall torque / stall current, 1 Nm / 0.75 A (CAN current)
     # Board velocity loop on the sprocket speed, per motor (PI, anti-windup, torque-speed limited).
     velocity_kp_nm_per_radps: 0.006
     velocity_ki_nm_per_rad: 0.06
@@ -45,6 +46,7 @@ robot:
     no_load_speed_radps: 3.62             # ~35 rpm: 450 rpm at 75.81:1 scaled by the ratio
     saturation_torque_nm: 0.245           # 2.5 kg*cm, Pololu's upper limit for this gearbox
     encoder_counts_per_motor_rev: 12
+    torque_constant_nm_per_a: 4.41        # at the output: the drive's 1.33 Nm/A x 986.41/297.92
     velocity_kp_nm_per_radps: 0.004
     velocity_ki_nm_per_rad: 0.04
   sea:
@@ -60,6 +62,7 @@ robot:
     spring_damping_nms_per_rad: 0.002
     deflection_limit_rad: 1.0             # spring travel; beyond it the sim reports a fault
     encoder_counts_per_motor_rev: 12
+    torque_constant_nm_per_a: 4.41        # at the output: the drive's 1.33 Nm/A x 986.41/297.92
 simulation:
   # Physics settings of the pybullet backend (crawler_sim_bridge).
   yoke_mass_kg: 0.005          # non-rolling carrier of each module (roll coupler), out of module.mass_kg
