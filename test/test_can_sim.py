@@ -12,8 +12,9 @@ import pytest
 
 from crawler_hw_bridge.codec import BoardState
 from crawler_hw_bridge.emulated import EmulatedCanBackend
+from crawler_hw_bridge.wiring import WIRING, torque_constants
 from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaCommand
-from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS
+from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, MODULE_ACTUATORS
 from crawler_sim_bridge.backend import SimBackend
 
 RATE_HZ = 200.0
@@ -94,3 +95,27 @@ def test_omnicrawler_run_over_can_reaches_the_sim_outcome():
     assert can["backend"] == "can-emulated" and sim["climbed_m"] > 0.2
     assert can["climbed_m"] == pytest.approx(sim["climbed_m"], rel=0.05)
     assert not can["fell"] and set(can["faults"]) <= set(sim["faults"])
+
+
+def test_every_joint_and_the_imu_arrive_over_can_as_the_plant_measures_them():
+    emulated = EmulatedCanBackend(scenario="vertical_acrylic")
+    emulated.start()  # boards enabled on the bench: feedback of the plant at t = 0 has arrived
+    try:
+        over_can, truth = emulated.read(), emulated.plant.read()
+        kt = torque_constants()
+        current_step = 1e-4  # A, the DBC resolution of every current signal
+        effort_tol = [current_step * kt[w.actuator] if w.actuator else 1e-9 for w in _by_joint()]
+        assert np.allclose(over_can.state.position, truth.state.position, atol=1e-9)
+        assert np.allclose(over_can.state.velocity, truth.state.velocity, atol=5e-4)
+        assert np.all(np.abs(over_can.state.effort - truth.state.effort) <= effort_tol)
+        assert np.allclose(over_can.imu.orientation, truth.imu.orientation, atol=1e-4)
+        assert np.allclose(
+            over_can.imu.linear_acceleration, truth.imu.linear_acceleration, atol=1e-3
+        )
+    finally:
+        emulated.stop()
+
+
+def _by_joint():
+    rows = {w.joint: w for w in WIRING}
+    return [rows[j] for j in ALL_JOINTS]
