@@ -14,6 +14,7 @@ from can_rig import Rig
 from crawler_hw_bridge.bus import BusHealth
 from crawler_hw_bridge.codec import BoardState, ConfigKey, Decoded, Fault
 from crawler_hw_bridge.emulator import EmulatedBoard
+from crawler_hw_bridge.errors import CanTimeoutError
 from crawler_hw_bridge.wiring import BOARDS, torque_constants
 from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaCommand
 from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS
@@ -85,6 +86,20 @@ def test_no_board_is_enabled_before_every_board_reported_ready():
         rig.run(0.2)
         assert set(rig.states().values()) == {BoardState.ENABLED}
         assert _plant_velocity(rig, "m1_drive_left") == 2.0
+    finally:
+        rig.close()
+
+
+def test_wait_ready_returns_once_all_boards_are_ready_and_names_the_missing_ones():
+    rig = Rig({"auto_enable": False})
+    try:
+        rig.emulator.drop_board("M3")
+        with pytest.raises(CanTimeoutError, match=r"not ready after 0.3 s: \{'M3': 'silent'\}"):
+            rig.backend.wait_ready(0.3, elapse=rig.emulator.step)
+        rig.emulator.drop_board("M3", False)
+        rig.backend.wait_ready(0.3, elapse=rig.emulator.step)
+        assert all(link.ready for link in rig.backend.boards.values())
+        assert set(rig.states().values()) == {BoardState.READY}  # auto_enable off
     finally:
         rig.close()
 

@@ -418,8 +418,15 @@ class CanBackend(Backend):
         else:
             self.armed = False
 
-    def wait_ready(self, timeout_s: float, step_s: float = 0.005) -> None:
-        """Advance until every board is ready (or enabled).
+    def wait_ready(
+        self,
+        timeout_s: float,
+        step_s: float = 0.005,
+        elapse: Callable[[float], None] = time.sleep,
+    ) -> None:
+        """Service the bus every ``step_s`` until every board is ready (a bring-up check for
+        scripts; the node itself never blocks on the boards). ``elapse(step_s)`` lets the time
+        pass: real time by default, an emulator's step under emulation.
 
         Raises:
             CanTimeoutError: not all boards ready after ``timeout_s`` (names the missing ones).
@@ -427,11 +434,13 @@ class CanBackend(Backend):
         deadline = self._clock() + timeout_s
         while not all(b.ready for b in self.boards.values()):
             if self._clock() >= deadline:
-                missing = {b.name: b.state or "silent" for b in self.boards.values() if not b.ready}
+                missing = {
+                    b.name: str(b.state or "silent") for b in self.boards.values() if not b.ready
+                }
                 raise CanTimeoutError(f"boards not ready after {timeout_s} s: {missing}")
             self.advance(step_s)
-            if not self.simulated:
-                time.sleep(step_s)
+            elapse(step_s)
+            self.poll()
 
     @property
     def stale_boards(self) -> list[str]:
