@@ -12,7 +12,7 @@ def spin_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None) -
 
     A node may define ``shutdown()`` to put its actuators in the safe state; it runs before the
     node is destroyed, also on Ctrl-C. A ValueError while building the node (bad parameters) is
-    printed as one line and gives exit code 2.
+    printed as one line and gives exit code 2; Ctrl-C while building it exits quietly with 0.
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -24,6 +24,9 @@ def spin_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None) -
         print(f"error: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C while starting up
+        rclpy.try_shutdown()
+        return 0
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
