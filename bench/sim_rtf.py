@@ -9,7 +9,8 @@ The full robot in ``vertical_acrylic``, pinned to one core, at 1 kHz and 240 Hz 
   step per cycle, publishing every topic each cycle (/clock, joint_states, imu, both ground
   truth topics; /diagnostics at 1 Hz), on the SingleThreadedExecutor (what ``sim_bridge`` spins)
   and on the EventsExecutor (what ``omnicrawler run`` uses);
-- ``bridge_250hz``: the same at 1 kHz physics publishing at 250 Hz (4 steps per cycle);
+- ``bridge_500hz``, ``bridge_250hz``: the same at 1 kHz physics publishing at 500 / 250 Hz
+  (2 / 4 physics steps per cycle, one read per cycle: raw reads after every step);
 - ``lockstep``: the ``omnicrawler run`` composition (bridge + crawl commander + recorder, one
   EventsExecutor), every state answered before the next step.
 
@@ -159,6 +160,7 @@ def _row(hz: float) -> dict[str, Any]:
         "bridge_events": lambda: bridge(hz, hz, "events"),
     }
     if hz == 1000.0:
+        variants["bridge_500hz_single"] = lambda: bridge(hz, 500.0, "single")
         variants["bridge_250hz_single"] = lambda: bridge(hz, 250.0, "single")
     runs: dict[str, list] = {name: [] for name in variants}
     for _ in range(ROUNDS):

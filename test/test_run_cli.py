@@ -175,3 +175,12 @@ def test_ground_truth_is_dated_by_its_cycles_state_whichever_arrives_first():
     monitor.add_contacts(sample(0.2))  # ground truth of the next cycle first ...
     monitor.set_time(0.002)  # ... then its state
     assert monitor.t_s == [0.0, 0.001, 0.002] and monitor.axial_m == [0.0, 0.1, 0.2]
+
+
+@pytest.mark.ros
+def test_zero_duration_runs_nothing_and_returns():
+    from crawler_control.run import RunOptions, execute
+
+    opts = RunOptions("horizontal", 0.1, 0.0, "sim", "lockstep", 0.0, None, None, None, False)
+    result = execute(opts)
+    assert result.completed and result.report["sim_time_s"] == 0.0

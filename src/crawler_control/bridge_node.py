@@ -151,6 +151,9 @@ class BridgeNode(Node):
         self.cycles = 0
         self._end_time_s: float | None = None
         self._paused = paused
+        #: Called (and ended_wall_s set, monotonic s) when a cycle reaches end_time_s.
+        self.on_end: Callable[[], None] | None = None
+        self.ended_wall_s: float | None = None
 
         self._pubs: dict[str, Any] = {}
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -352,6 +355,10 @@ class BridgeNode(Node):
             return
         self.cycles += 1
         self._publish_sample(sample)
+        if self._end_time_s is not None and self._ended():
+            self.ended_wall_s = time.monotonic()
+            if self.on_end is not None:
+                self.on_end()
         if self._gate.has_events:
             self._log_events()
             self._check_diagnostics()

@@ -402,16 +402,17 @@ class Bringup:
                 parameter_overrides=[p for p in params if p.name in names],
                 paused=True,
             )
-            self._add(self.bridge)
+            self.add(self.bridge)
             radius = RobotParams.from_yaml().sprocket_radius_m
             self.monitor = ClimbMonitor(opts.speed_mps)
-            self._add(CrawlCommander(opts.speed_mps / radius, context=self.context))
-            self.recorder = self._add(RunRecorder(self.monitor, context=self.context))
+            self.add(CrawlCommander(opts.speed_mps / radius, context=self.context))
+            self.recorder = self.add(RunRecorder(self.monitor, context=self.context))
         except BaseException:
             self.close()
             raise
 
-    def _add(self, node: Any) -> Any:
+    def add(self, node: Any) -> Any:
+        """Put ``node`` on the run's executor (closed with the run)."""
         self.nodes.append(node)
         self.executor.add_node(node)
         return node
@@ -446,13 +447,18 @@ class Bringup:
         bridge.end_time_s = start + duration_s
         done = Future()
 
+        def _finish() -> None:
+            if not done.done():
+                done.set_result(True)
+
         def _watch() -> None:
             elapsed = bridge.now_s() - start
             progress(elapsed)
-            if (elapsed >= duration_s - 1e-9 or should_stop()) and not done.done():
-                done.set_result(True)
+            if should_stop() or elapsed >= duration_s - 1e-9:  # (also: nothing to step)
+                _finish()
 
         timer = bridge.create_timer(0.1, _watch, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        bridge.on_end = _finish
         wall0 = time.monotonic()
         bridge.paused = False
         try:
@@ -461,9 +467,11 @@ class Bringup:
             while not done.done() and not should_stop() and self.context.ok():
                 self.executor.spin_until_future_complete(done, timeout_sec=0.5)
             bridge.paused = True
-            self.stepping_wall_s = time.monotonic() - wall0
+            self.stepping_wall_s = (bridge.ended_wall_s or time.monotonic()) - wall0
+            progress(bridge.now_s() - start)
             self._drain()
         finally:
+            bridge.on_end = None
             timer.destroy()
         return bridge.now_s() >= bridge.end_time_s - 1e-9
 
