@@ -135,8 +135,8 @@ class BridgeNode(Node):
         **node_kwargs: Any,
     ) -> None:
         super().__init__(node_name, **node_kwargs)
-        self._specs = BRIDGE_SPECS + tuple(backend_specs)
-        self.params: dict[str, Any] = declare(self, self._specs, self._on_params)
+        specs = BRIDGE_SPECS + tuple(backend_specs)
+        self.params: dict[str, Any] = declare(self, specs, self._on_params)
         self.backend = backend if isinstance(backend, Backend) else backend(self.params)
         self._dt_s = 1.0 / self.params["publish_rate_hz"]
         initial = getattr(self.backend, "initial_command", None)

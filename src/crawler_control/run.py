@@ -264,13 +264,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--scenario",
         type=_scenario,
         default="vertical_acrylic",
-        help="a name from config/scenarios/ or a path to a scenario YAML",
+        help="a name from config/scenarios/ or a path to a scenario YAML (%(default)s)",
     )
     parser.add_argument(
-        "--speed", type=_finite, default=0.1, help="crawl speed, m/s (+ = toward module 1)"
+        "--speed",
+        type=_finite,
+        default=0.1,
+        help="crawl speed, m/s (+ = toward module 1; %(default)s)",
     )
-    parser.add_argument("--duration", type=_non_negative, default=10.0, help="sim time, s")
-    parser.add_argument("--backend", choices=sorted(BACKENDS), default="sim")
+    parser.add_argument(
+        "--duration", type=_non_negative, default=10.0, help="sim time, s (%(default)s)"
+    )
+    parser.add_argument("--backend", choices=sorted(BACKENDS), default="sim", help="(%(default)s)")
     parser.add_argument(
         "--mode",
         choices=("lockstep", "free_run"),
