@@ -24,7 +24,7 @@ module_sync:
     load:
       incline_deg: 90.0           # vertical pipe, module 1 up
       feedforward_fraction: 1.0   # weight component along the pipe as drive effort feed-forward
-      share: [1.0, 1.0, 1.0]
+      share: [1.0, 2.0, 1.0]      # m2 is pressed by both links: N2 ≈ N1 + N3 (sim 2.5/4.9/2.4 N)
     cmd_timeout_s: 0.5
     state_timeout_s: 0.1
     roll_override_timeout_s: 0.2

@@ -196,6 +196,93 @@ def test_traction_recovers_with_hysteresis():
     assert mask[1]
 
 
+@pytest.mark.parametrize(
+    ("share", "efforts", "expected"),
+    [
+        ((0.5, 4.0, 2.0), [0.005, 0.04, 0.02], [True, True, True]),  # each carries its share
+        ((0.5, 4.0, 2.0), [0.005, 0.0, 0.02], [True, False, True]),  # module 2 lifted off
+        ((0.0, 2.0, 1.0), [0.0, 0.04, 0.02], [True, True, True]),  # share 0: no effort verdict
+        ((1.0, 2.0, 1.0), [0.0, 0.04, 0.02], [False, True, True]),  # module 1 lost
+    ],
+)
+def test_traction_verdict_relative_to_load_share(share, efforts, expected):
+    monitor = TractionMonitor(SlipConfig())
+    for _ in range(round(0.2 / DT)):
+        mask = monitor.update(np.array(efforts), np.array([4.0, 4.0, 4.0]), DT, np.array(share))
+    assert mask.tolist() == expected
+
+
+class RigidChain:
+    """Three modules on an axially rigid chain, each driven by its board's PI velocity loop (the
+    two motors of a module as one), lifting a load torque at the sprocket. A lifted module's
+    chain runs free at its command and carries nothing. The split of the load between the
+    gripping modules is set only by the boards' integrators."""
+
+    KP, KI = 0.012, 0.12  # per module (two motors of robot.yaml): Nm per rad/s, Nm per rad
+    INERTIA = 0.49 * R**2  # the chain's mass at the sprocket, kg m^2
+
+    def __init__(self, load_nm, integrators):
+        self.plant = Plant()
+        self.load = load_nm
+        self.integ = np.array(integrators, dtype=float)
+        self.omega = 0.0
+        self.grip = np.ones(3, dtype=bool)
+
+    def step(self, cmd: ModuleCommand):
+        p = self.plant
+        w_cmd = 0.5 * (cmd.velocity[0:6:2] + cmd.velocity[1:6:2])
+        ff = cmd.effort[0:6:2] + cmd.effort[1:6:2]
+        err = w_cmd - self.omega
+        self.integ += np.where(self.grip, err, 0.0) * DT
+        tau = np.where(self.grip, ff + self.KP * err + self.KI * self.integ, 0.0)
+        self.omega += DT * (tau.sum() - self.load) / self.INERTIA
+        speed = np.where(self.grip, self.omega, w_cmd)
+        p.vel[DRIVE] = np.repeat(speed, 2)
+        p.pos[DRIVE] += p.vel[DRIVE] * DT
+        p.effort[DRIVE] = np.repeat(tau / 2, 2)
+        p.t += DT
+        return tau
+
+
+def test_load_balancing_steers_the_split_to_the_shares():
+    """Integrators left unbalanced (module 1 pushing against the others): module_sync brings
+    the efforts to the load shares within a second or two, without a speed error."""
+    load = 4.8 * R
+    chain = RigidChain(load, [-0.3, 0.3, 0.3])
+    sync = ModuleSync(config(load_n=4.8, load_share=(1.0, 2.0, 1.0)))
+    for _ in range(round(3.0 / DT)):
+        sync.set_body_command(BodyCommand(0.1, 0.0), chain.plant.t)
+        tau = chain.step(sync.update(chain.plant.state(), chain.plant.t))
+    assert tau == pytest.approx(load * np.array([0.25, 0.5, 0.25]), abs=0.02 * load)
+    assert chain.omega == pytest.approx(0.1 / R, abs=0.01)
+    assert sync.status.traction == (True, True, True)
+
+
+def test_regripping_module_is_cleared():
+    """A lifted module is flagged; when it grips again it takes up its share and is cleared
+    (a module with no feed-forward and a converged integrator would otherwise carry nothing
+    and stay flagged for ever)."""
+    load = 4.8 * R
+    chain = RigidChain(load, [0.0, 0.0, 0.0])
+    sync = ModuleSync(config(load_n=4.8, load_share=(1.0, 2.0, 1.0)))
+
+    def run_for(seconds):
+        for _ in range(round(seconds / DT)):
+            sync.set_body_command(BodyCommand(0.1, 0.0), chain.plant.t)
+            tau = chain.step(sync.update(chain.plant.state(), chain.plant.t))
+        return tau
+
+    run_for(1.0)
+    chain.grip[1] = False
+    tau = run_for(1.0)
+    assert sync.status.traction == (True, False, True)
+    assert tau[[0, 2]] == pytest.approx([load / 2] * 2, abs=0.02 * load)
+    chain.grip[1] = True
+    tau = run_for(2.0)
+    assert sync.status.traction == (True, True, True)
+    assert tau == pytest.approx(load * np.array([0.25, 0.5, 0.25]), abs=0.03 * load)
+
+
 def test_lost_module_leaves_sync_and_others_carry_load():
     weight = 4.8
     sync, plant = ModuleSync(config(load_n=weight)), Plant()
@@ -211,8 +298,10 @@ def test_lost_module_leaves_sync_and_others_carry_load():
 
     out = run(sync, plant, 1.0, BodyCommand(0.1, 0.0), each=lifted)
     assert sync.status.traction == (True, False, True)
-    # the lifted module runs open loop at the reference rate; the others are not slowed by it
-    assert out.velocity[2:4] == pytest.approx([4.0, 4.0])
+    # the lifted module runs open loop at the reference rate plus the load-balancing probe
+    # (asked for the share it would carry, capped); the others are not slowed by it
+    probe = 50.0 * 0.04  # k_load x the share it would carry: half of the two others' 0.08 Nm
+    assert out.velocity[2:4] == pytest.approx([4.0 + probe] * 2)
     assert out.velocity[[0, 1, 4, 5]] == pytest.approx([4.0] * 4, abs=1e-2)
     assert out.effort[2:4] == pytest.approx([0.0, 0.0])
     assert out.effort[[0, 1, 4, 5]] == pytest.approx([weight * R / 2 / 2] * 4)

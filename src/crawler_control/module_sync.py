@@ -155,17 +155,33 @@ class TractionMonitor:
         self.active[:] = True
         self._timer[:] = 0.0
 
-    def update(self, effort_nm: np.ndarray, speed_radps: np.ndarray, dt: float) -> np.ndarray:
-        """Per-module traction mask after one step (effort Nm, speed rad/s, dt s)."""
+    def update(
+        self,
+        effort_nm: np.ndarray,
+        speed_radps: np.ndarray,
+        dt: float,
+        share: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Per-module traction mask after one step (effort Nm, speed rad/s, dt s).
+
+        ``share`` (relative load share per module, default equal) scales the effort
+        comparison: a module is compared with the others as effort / share, so one that
+        carries its (smaller) share is not taken for one losing traction. A module with share 0
+        gets no effort verdict and is left out of the others' mean.
+        """
         c = self.config
-        eff = np.abs(np.asarray(effort_nm, dtype=float))
+        raw = np.abs(np.asarray(effort_nm, dtype=float))
+        s = np.ones(self.n) if share is None else np.asarray(share, dtype=float)
+        judged = s > 0.0
+        eff = np.where(judged, raw * s[judged].mean() / np.where(judged, s, 1.0), 0.0)
+        count = np.maximum(judged.sum() - judged, 1)
         spd = np.asarray(speed_radps, dtype=float)
-        n = self.n
-        others_eff = (eff.sum() - eff) / (n - 1)
-        others_spd = (spd.sum() - spd) / (n - 1)
+        others_eff = (eff.sum() - eff) / count
+        others_spd = (spd.sum() - spd) / (self.n - 1)
         ratio = np.where(self.active, c.effort_ratio, c.recover_ratio)
-        loaded = eff.sum() >= c.min_total_effort_nm
-        bad = (spd - others_spd > c.overspeed_radps) | (loaded & (eff < ratio * others_eff))
+        loaded = raw.sum() >= c.min_total_effort_nm
+        low = judged & (eff < ratio * others_eff)
+        bad = (spd - others_spd > c.overspeed_radps) | (loaded & low)
         # bad while active, or good while flagged, counts toward a change of state
         self._timer = np.where(bad == self.active, self._timer + dt, 0.0)
         limit = np.where(self.active, c.detect_time_s, c.recover_time_s)
@@ -173,7 +189,7 @@ class TractionMonitor:
         self.active = self.active ^ flip
         self._timer[flip] = 0.0
         if not self.active.any():
-            self.active[int(np.argmax(eff))] = True
+            self.active[int(np.argmax(raw))] = True
         return self.active.copy()
 
 
@@ -183,7 +199,8 @@ class ModuleSyncConfig:
 
     ``load_n`` is the axial load the drives carry (weight component along the pipe toward
     module 3, N), split over the gripping modules by ``load_share`` and sent as effort
-    feed-forward per motor.
+    feed-forward per motor. ``k_load`` (rad/s per Nm) steers the measured drive efforts of the
+    gripping modules to the same split (load balancing, see :class:`ModuleSync`).
     """
 
     sprocket_radius_m: float
@@ -192,6 +209,7 @@ class ModuleSyncConfig:
     pipe_diameter_m: float = 0.075
     drive: SyncGains = field(default_factory=SyncGains)
     k_side: float = 8.0
+    k_load: float = 50.0
     roll: SyncGains = field(default_factory=SyncGains)
     slip: SlipConfig = field(default_factory=SlipConfig)
     max_drive_speed_radps: float = 12.0
@@ -317,11 +335,26 @@ class ModuleSync:
         before = self._traction.active.copy()
         effort = 0.5 * (np.abs(eff[_STATE_LEFT]) + np.abs(eff[_STATE_RIGHT]))
         speed = 0.5 * (vel[_STATE_LEFT] + vel[_STATE_RIGHT])
-        active = self._traction.update(effort, speed, dt)
+        active = self._traction.update(effort, speed, dt, np.asarray(c.load_share, float))
         self._side_offset[active & ~before] = side[active & ~before]
 
         rate = crawl / c.sprocket_radius_m
         module_rate = self._drive.update(rate, module_pos, active, dt)
+        weights = np.asarray(c.load_share, dtype=float)
+        gripping = float(weights[active].sum())
+        if gripping <= 0.0:
+            weights, gripping = np.ones(_N), float(active.sum())
+        # Load balancing: the chain is rigid, so equal rate commands leave the split of the load
+        # to the history of the boards' velocity integrators (modules can even push against
+        # each other). A module carrying less than its share is asked a little faster, which
+        # winds its board's integrator up, and vice versa. A flagged module is asked for the
+        # share it would carry: lifted, its chain just runs a little faster (no effort); gripping
+        # again, it takes up load and the traction monitor clears it.
+        signed = 0.5 * (eff[_STATE_LEFT] + eff[_STATE_RIGHT])
+        balance = c.k_load * (weights / gripping * signed[active].sum() - signed)
+        cap = c.drive.max_correction_radps
+        module_rate = module_rate + np.clip(balance, -cap, cap)
+        share = weights * active / gripping
         side_fb = 0.5 * c.k_side * (side - self._side_offset)
         drive_vel = np.zeros(len(DRIVE_JOINTS))
         drive_vel[_LEFT] = module_rate - side_fb
@@ -335,8 +368,6 @@ class ModuleSync:
             c.max_roll_speed_radps,
         )
 
-        share = np.asarray(c.load_share, dtype=float) * active
-        share = share / share.sum() if share.sum() > 0 else np.full(_N, 1.0 / _N)
         ff_module = c.load_n * c.sprocket_radius_m * share / c.motors_per_module
         eff_ff = np.zeros(len(DRIVE_JOINTS))
         eff_ff[_LEFT] = ff_module
