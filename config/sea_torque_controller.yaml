@@ -8,7 +8,7 @@ sea_torque_controller:
     deflection_offset_rad: [0.0, 0.0]
     k_p: 60.0                     # Nm/Nm
     k_i: 50.0                     # 1/s
-    k_d: 1.0                      # s, on the torque-rate error
+    k_d: 1.1                      # s, on the torque-rate error
     k_ff: 1.0
     i_limit_nm: 0.3
     max_output_rate_nm_per_s: 200.0

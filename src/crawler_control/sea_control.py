@@ -49,7 +49,7 @@ class SeaGains:
 
     k_p: float = 60.0
     k_i: float = 50.0
-    k_d: float = 1.0
+    k_d: float = 1.1
     k_ff: float = 1.0
     i_limit_nm: float = 0.3
 
