@@ -78,11 +78,11 @@ def rig(ros_context):
 
     made = []
 
-    def make(**params):
+    def make(backend=None, **params):
         executor = SingleThreadedExecutor(context=ros_context)
         probe = Probe(ros_context, executor)
         bridge = BridgeNode(
-            SimBackend("vertical_acrylic"),
+            backend or SimBackend("vertical_acrylic"),
             node_name="sim_bridge",
             context=ros_context,
             parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
@@ -231,6 +231,43 @@ def test_e_stop_holds_the_safe_state_until_cleared(rig):
     assert spin_until(executor, lambda: bridge.now_s() >= 0.65 - 1e-9, 20.0)
     spin_until(executor, lambda: False, 0.05)
     assert drive_speed(probe.states()[-1]) > 0.5 * SPROCKET_RADPS  # fresh commands move it
+
+
+class HookedSim(SimBackend):
+    """Records the bridge's calls of the Backend safety hooks; fails on request."""
+
+    def __init__(self, fail: bool = False) -> None:
+        super().__init__("vertical_acrylic")
+        self.calls: list[tuple[str, bool]] = []
+        self.fail = fail
+
+    def set_e_stop(self, latched: bool) -> None:
+        self.calls.append(("e_stop", latched))
+        if self.fail:
+            raise RuntimeError("bus gone")
+
+    def set_enabled(self, enabled: bool) -> None:
+        self.calls.append(("enabled", enabled))
+
+
+@pytest.mark.parametrize("fail", [False, True])
+def test_e_stop_and_enable_reach_the_backend_hooks(rig, fail):
+    from std_msgs.msg import Bool
+    from std_srvs.srv import SetBool
+
+    from crawler_msgs_py.names import Services
+
+    backend = HookedSim(fail=fail)
+    bridge, probe, executor = rig(backend=backend)
+    probe.pubs[Topics.E_STOP].publish(Bool(data=True))
+    assert spin_until(executor, lambda: backend.calls, 5.0)
+    client = probe.node.create_client(SetBool, Services.ENABLE)
+    future = client.call_async(SetBool.Request(data=False))
+    assert spin_until(executor, future.done, 5.0) and future.result().success
+    assert backend.calls == [("e_stop", True), ("enabled", False)]
+    assert bridge.diagnostics()[1].level is Level.ERROR  # the gate latched it either way
+    loop = next(d for d in bridge.diagnostics() if d.name.endswith("loop"))
+    assert loop.values["backend_errors"] == ("1" if fail else "0")
 
 
 @pytest.mark.parametrize(

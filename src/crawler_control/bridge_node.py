@@ -139,10 +139,7 @@ class BridgeNode(Node):
         self.params: dict[str, Any] = declare(self, specs, self._on_params)
         self.backend = backend if isinstance(backend, Backend) else backend(self.params)
         self._dt_s = 1.0 / self.params["publish_rate_hz"]
-        initial = getattr(self.backend, "initial_command", None)
-        self._gate = CommandGate(
-            self.params["command_timeout_s"], initial() if callable(initial) else None
-        )
+        self._gate = CommandGate(self.params["command_timeout_s"], self.backend.initial_command())
         self._pacer = Pacer(self.params["real_time_factor"])
         self._lockstep = self._make_lockstep(self.params)
         self._malformed = dict.fromkeys(STREAMS, 0)
@@ -259,17 +256,32 @@ class BridgeNode(Node):
             self._tick()
 
     def _on_e_stop(self, msg: Any) -> None:
-        if self._gate.set_e_stop(bool(msg.data)):
+        latched = bool(msg.data)
+        changed = self._gate.set_e_stop(latched)
+        self._call_backend(self.backend.set_e_stop, latched)
+        if changed:
             self._log_events()
             self._check_diagnostics()
 
     def _on_enable(self, request: SetBool.Request, response: SetBool.Response):
         self._gate.set_enabled(bool(request.data))
+        self._call_backend(self.backend.set_enabled, bool(request.data))
         self._log_events()
         self._check_diagnostics()
         response.success = True
         response.message = "armed" if self._gate.enabled else "disarmed"
         return response
+
+    def _call_backend(self, hook: Callable[[bool], None], value: bool) -> None:
+        """A backend safety hook; its failure is a backend error, not the node's end."""
+        try:
+            hook(value)
+        except Exception as exc:
+            self._backend_errors += 1
+            self.get_logger().error(
+                f"backend {hook.__name__}({value}) failed: {exc!r}", throttle_duration_sec=5
+            )
+            self._check_diagnostics()
 
     # -- the loop -----------------------------------------------------------------------------
 

@@ -81,8 +81,9 @@ class _ToRclpy(logging.Handler):
 
 
 class HwBridgeNode(BridgeNode):
-    """BridgeNode that also tells the boards about e-stop and arming (frames on the bus), and
-    logs the driver's events through its rclpy logger."""
+    """BridgeNode that logs the driver's events through its rclpy logger. E-stop and arming
+    reach the boards through the Backend hooks ``set_e_stop`` / ``set_enabled``, which the
+    bridge calls."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         import rclpy.logging
@@ -108,15 +109,6 @@ class HwBridgeNode(BridgeNode):
     def shutdown(self) -> None:
         super().shutdown()
         self._release_log()
-
-    def _on_e_stop(self, msg: Any) -> None:
-        super()._on_e_stop(msg)
-        self.backend.set_e_stop(bool(msg.data))
-
-    def _on_enable(self, request: Any, response: Any) -> Any:
-        response = super()._on_enable(request, response)
-        self.backend.set_enabled(bool(request.data))
-        return response
 
 
 def make_node(**node_kwargs: Any) -> HwBridgeNode:

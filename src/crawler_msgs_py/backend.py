@@ -66,6 +66,19 @@ class Backend(ABC):
         """Health of the backend's parts for /diagnostics."""
         return []
 
+    # Optional hooks: the bridge calls them; the defaults do nothing (hence B027).
+
+    def initial_command(self) -> RobotCommand | None:
+        """What to actuate on a command stream that was never commanded (None: zero)."""
+        return None
+
+    def set_e_stop(self, latched: bool) -> None:  # noqa: B027
+        """The contract's e-stop changed or was repeated (idempotent). The bridge already
+        actuates the safe state; a backend with its own e-stop (CAN boards) forwards it."""
+
+    def set_enabled(self, enabled: bool) -> None:  # noqa: B027
+        """The ``enable`` service was called (idempotent); forwarded like :meth:`set_e_stop`."""
+
 
 #: backend parameter value -> "module:Class"
 BACKENDS: dict[str, str] = {
