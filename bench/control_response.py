@@ -10,7 +10,7 @@ The pure controllers run in lockstep with SimBackend (`crawler_control.closed_lo
 * bend_90 after aligning the roll to the bend plane, t_junction in the horizontal pipe (240 Hz).
 
 Prints ONE JSON object. ``--quick`` skips the bandwidth bisections, bend and T-junction.
-Takes ~3 min (``--quick`` ~1 min) on one core.
+Takes ~100 s (``--quick`` ~15 s) on one core of this machine.
 """
 
 from __future__ import annotations
