@@ -7,6 +7,7 @@ module_sync:
       k_track: 4.0                # 1/s, on the common-reference error
       k_couple: 8.0               # 1/s, on the lead over the other modules
       k_side: 8.0                 # 1/s, left/right chains of one module
+      k_load: 50.0                # rad/s per Nm, measured efforts toward the load shares
       max_correction_radps: 4.0
       max_lag_rad: 0.5
     roll:

@@ -146,9 +146,9 @@ def test_registry_takes_more_subcommands(monkeypatch, capsys):
         calls.append(args.speed)
         return 0
 
-    extra = cli.Subcommand("run", "run the robot", add, handler)
+    extra = cli.Subcommand("probe", "a later subcommand", add, handler)
     monkeypatch.setattr(cli, "SUBCOMMANDS", [*cli.SUBCOMMANDS, extra])
-    assert cli.main(["run", "--speed", "0.05"]) == 0
+    assert cli.main(["probe", "--speed", "0.05"]) == 0
     assert calls == [0.05]
     assert cli.main(["stiffness", "--mu", "0.7", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["feasible"] is True

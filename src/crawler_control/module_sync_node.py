@@ -81,6 +81,13 @@ MODULE_SYNC_SPECS: tuple[ParamSpec, ...] = (
         0.0,
         100.0,
     ),
+    ParamSpec(
+        "drive.k_load",
+        _default("k_load"),
+        "gain steering the measured drive efforts toward the load shares, rad/s per Nm",
+        0.0,
+        500.0,
+    ),
     *_gain_specs("roll", "roll sync"),
     ParamSpec(
         "slip.effort_ratio",
@@ -230,6 +237,7 @@ class ModuleSyncNode(ControllerNode):
             pipe_diameter_m=values["pipe_diameter_m"],
             drive=gains("drive"),
             k_side=values["drive.k_side"],
+            k_load=values["drive.k_load"],
             roll=gains("roll"),
             slip=SlipConfig(
                 values["slip.effort_ratio"],
