@@ -157,3 +157,10 @@ def test_registry_takes_more_subcommands(monkeypatch, capsys):
 def test_help_returns_0(capsys):
     assert cli.main(["stiffness", "--help"]) == 0
     assert "--torques" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("model", "warned"), [("freebody", True), ("paper", False)])
+def test_zero_torque_joints_are_flagged_as_not_a_design(capsys, model, warned):
+    assert cli.main(["stiffness", "--diameter", "0.075", "--mu", "0.7", "--model", model]) == 0
+    out = capsys.readouterr().out
+    assert ("note: J1, J4 need no torque" in out) is warned

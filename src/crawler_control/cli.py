@@ -162,6 +162,13 @@ def _solution_text(params: RobotParams, r: statics.StaticsResult, args: argparse
         f"Σ|τ| = {sum(abs(t) for t in r.torque_nm):.4f} Nm   "
         f"equilibrium residual max|Ax − b| = {r.residual:.1e}"
     )
+    unsprung = [f"J{j + 1}" for j, t in enumerate(r.torque_nm) if abs(t) < 1e-6]
+    if unsprung:
+        lines.append(
+            f"note: {', '.join(unsprung)} need no torque at this optimum, a neutral balance that "
+            "nothing holds; this is a lower bound, not a spring design (docs/statics.md: "
+            "size for every orientation, or compare --model paper)"
+        )
     return "\n".join(lines)
 
 
