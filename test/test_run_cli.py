@@ -1,4 +1,5 @@
-"""``omnicrawler run``: the climb summary (pure), argument errors, and real runs as a process."""
+"""``omnicrawler run``: the climb summary (pure), argument errors, and real runs (in process and
+as a process: JSON, plot, SIGINT with the bag closed)."""
 
 import json
 import os
@@ -93,6 +94,11 @@ def test_warnings_and_errors_from_diagnostics_become_faults_once():
         (["--speed", "nan"], "--speed: must be finite"),
         (["--backend", "gazebo"], "choose from 'can', 'can-emulated', 'sim'"),
         (["--scenario", "missing/file.yaml"], "unknown scenario"),
+        (["--sea", "maybe"], "choose from 'on', 'off'"),
+        (["--joy-script", "no/such/script.yaml"], "cannot read joy script"),
+        (["--log", "."], "exists; a bag is never overwritten"),
+        (["--sea", "off", "--backend", "can"], "simulated backends only"),
+        (["--mu", "0.05", "--duration", "0.1"], "needs μ ≥"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(argv, needle, capsys):
@@ -125,18 +131,25 @@ def test_run_json_climbs_and_writes_the_plot(tmp_path):
         assert isinstance(report[key], kind), key
     assert report["scenario"] == "my_pipe" and report["backend"] == "sim"
     assert report["sim_time_s"] == pytest.approx(1.0)
-    assert 0.07 < report["climbed_m"] < 0.11  # open loop at 0.1 m/s, after the start-up
+    assert 0.09 < report["climbed_m"] < 0.11  # closed loop at 0.1 m/s
     assert report["fell"] is False
     assert report["lockstep_stalls"] == 0
+    assert report["sea"] == "on" and len(report["torque_rms_error_nm"]) == 2
+    assert max(report["torque_rms_error_nm"]) < 0.02
+    assert report["loop_rate_hz"] > 0 and report["executor"] == "EventsExecutor"
+    assert report["verdict"].startswith("HOLDS and climbs")
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.mark.ros
 @pytest.mark.multiprocess
-def test_run_sigint_ends_early_with_a_summary_and_exit_130():
-    child = _run(["--duration", "60", "--json"])
+def test_run_sigint_ends_early_with_a_summary_and_exit_130_and_a_closed_bag(tmp_path):
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / "bag"
+    child = _run(["--duration", "60", "--json", "--log", str(bag)])
     try:
-        time.sleep(4.0)
+        time.sleep(5.0)
         child.send_signal(signal.SIGINT)
         out, err = child.communicate(timeout=30)
     finally:
@@ -148,13 +161,18 @@ def test_run_sigint_ends_early_with_a_summary_and_exit_130():
     assert "interrupted" in report["faults"]
     assert 0.0 < report["sim_time_s"] < 60.0
     assert b"Traceback" not in err
+    with Reader(bag) as reader:  # metadata.yaml written: flushed and closed
+        counts = {c.topic: c.msgcount for c in reader.connections if c.msgcount}
+        assert sum(1 for _ in reader.messages()) == sum(counts.values())
+    assert counts == report["log_messages"]
+    assert counts["joint_states"] >= round(report["sim_time_s"] * 1000)
 
 
 @pytest.mark.ros
 def test_lockstep_runs_are_deterministic():
     from crawler_control.run import RunOptions, execute
 
-    opts = RunOptions("vertical_acrylic", 0.1, 0.3, "sim", "lockstep", 0.0, None, None, None, False)
+    opts = RunOptions("vertical_acrylic", 0.1, 0.3)
     first, second = execute(opts), execute(opts)
     assert first.completed and second.completed
     assert first.report["lockstep_stalls"] == second.report["lockstep_stalls"] == 0
@@ -181,6 +199,6 @@ def test_ground_truth_is_dated_by_its_cycles_state_whichever_arrives_first():
 def test_zero_duration_runs_nothing_and_returns():
     from crawler_control.run import RunOptions, execute
 
-    opts = RunOptions("horizontal", 0.1, 0.0, "sim", "lockstep", 0.0, None, None, None, False)
+    opts = RunOptions("horizontal", 0.1, 0.0)
     result = execute(opts)
     assert result.completed and result.report["sim_time_s"] == 0.0

@@ -110,7 +110,9 @@ _COMMAND_TYPES = {Topics.MODULE_COMMANDS: ModuleCommand, Topics.SEA_COMMANDS: Se
 # serves other callbacks; paced ticks step one cycle, so that subscribers on the same executor
 # (rclpy takes one message per subscription per executor turn) see every state.
 _BURST_S = 0.01
-_DIAG_CHECK_S = 0.1  # how often levels are checked for a change (wall time)
+_DIAG_CHECK_S = 0.1  # how often levels are checked for a change (wall time) ...
+# ... and in backend time, so that a lockstep run sees the same transients on every run
+_DIAG_CHECK_BACKEND_S = 0.01
 
 
 class BridgeNode(Node):
@@ -169,6 +171,7 @@ class BridgeNode(Node):
         self.backend.start()
         self._diag_levels: dict[str, Level] = {}
         self._diag_wall_s = -1e9
+        self._next_diag_backend_s = self.backend.now_s() + _DIAG_CHECK_BACKEND_S
         self._rate_mark = (time.monotonic(), self.backend.now_s(), 0)
         self._seen_malformed = dict(self._malformed)
         self._seen_backend_errors = 0
@@ -374,6 +377,10 @@ class BridgeNode(Node):
         if self._gate.has_events:
             self._log_events()
             self._check_diagnostics()
+        elif sample.state.stamp_s >= self._next_diag_backend_s - 1e-9:
+            self._check_diagnostics()
+        if sample.state.stamp_s >= self._next_diag_backend_s - 1e-9:
+            self._next_diag_backend_s = sample.state.stamp_s + _DIAG_CHECK_BACKEND_S
 
     def _publisher(self, topic: str) -> Any:
         pub = self._pubs.get(topic)

@@ -1,9 +1,15 @@
-"""``omnicrawler run``: a scenario in one process — the bridge and the controllers on one executor.
+"""``omnicrawler run``: the bringup — a scenario in one process, the bridge and the control stack
+on one executor.
 
-Today the composition is the bridge over the chosen backend, an open-loop crawl commander
-(constant sprocket speed through ``module_commands``) and a recorder that turns the ground-truth
-topics into the summary (:class:`ClimbMonitor`, pure). It is built to grow into the bringup of
-the control stack: nodes are added to :class:`Bringup` and report fields to the summary dict.
+The composition (:class:`Bringup`): the bridge over the chosen backend (lockstep by default);
+teleop, module_sync, roll_alignment and — with ``--sea on`` — sea_torque_controller, each from
+its YAML under ``config/`` with the pipe-dependent parameters set from the scenario
+(:func:`plan_run`, pure); the operator: a :class:`~crawler_control.run_nodes.RunCommander`
+publishing ``cmd_body`` at ``--speed`` (and ``roll_target`` for ``--roll-target-deg``) or a
+:class:`~crawler_control.run_nodes.JoyReplayer` replaying ``--joy-script``; a recorder that turns
+the contract topics into the summary (:class:`ClimbMonitor`, :class:`TorqueTracking`, pure);
+optionally the telemetry bag (``--log``). How the simulated robot is set up (springs, SEA
+schedule) comes from ``config/run.yaml``.
 
 Exit codes: 0 the run completed (whatever the robot did: see ``fell`` and ``faults``), 1 the
 backend failed to start (one line), 2 bad arguments (one line on stderr naming the valid
@@ -30,8 +36,8 @@ from typing import Any, TextIO
 import numpy as np
 
 from crawler_msgs_py.backend import BACKENDS
-from crawler_msgs_py.messages import ContactTruth, Diagnostic, Level, RobotState
-from crawler_msgs_py.names import MODULES, PASSIVE_JOINTS, Topics
+from crawler_msgs_py.messages import ContactTruth, Diagnostic, Level, RobotState, roll_about_axis
+from crawler_msgs_py.names import MODULES, PASSIVE_JOINTS, SEA_JOINTS, Topics
 
 EXIT_OK, EXIT_BACKEND, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -41,6 +47,23 @@ BRIDGE_MODULES: dict[str, str] = {
     "can": "crawler_hw_bridge.node",
     "can-emulated": "crawler_hw_bridge.node",
 }
+SEA_MODES = ("on", "off")
+#: Topics of the telemetry bag (``--log``); the ones a backend does not produce stay empty.
+LOG_TOPICS: tuple[str, ...] = (
+    Topics.JOINT_STATES,
+    Topics.IMU,
+    Topics.BODY_COMMAND,
+    Topics.MODULE_COMMANDS,
+    Topics.SEA_COMMANDS,
+    Topics.SEA_SETPOINTS,
+    Topics.E_STOP,
+    Topics.DIAGNOSTICS,
+    Topics.JOY,
+    Topics.ROLL_TARGET,
+    Topics.ROLL_COMMAND,
+    Topics.GROUND_TRUTH_POSE,
+    Topics.GROUND_TRUTH_CONTACTS,
+)
 FALL_THRESHOLD_M = 0.05
 CONTACT_LOST_N = 0.05  # total wall normal force below this = no contact, N
 CONTACT_LOST_S = 0.1  # ... for this long (after contact was made) = lost the wall, s
@@ -64,6 +87,7 @@ class ClimbMonitor:
     """
 
     speed_mps: float
+    speed_from_s: float = 0.0
     fall_threshold_m: float = FALL_THRESHOLD_M
     contact_lost_n: float = CONTACT_LOST_N
     contact_lost_s: float = CONTACT_LOST_S
@@ -109,7 +133,8 @@ class ClimbMonitor:
             self._slip_m += contacts.slip_velocity_mps * (t - self.t_s[-1])
             self._max_slip_m = max(self._max_slip_m, float(np.max(np.abs(self._slip_m))))
         x = contacts.axial_position_m
-        progress = x - min(self.speed_mps, 0.0) * (t - (self.t_s[0] if self.t_s else t))
+        t0 = max(self.t_s[0] if self.t_s else t, self.speed_from_s)
+        progress = x - min(self.speed_mps, 0.0) * max(t - t0, 0.0)
         self._best_m = max(self._best_m, progress)
         self._drawdown_m = max(self._drawdown_m, self._best_m - progress)
         if self._fell_at_s is None and self._drawdown_m > self.fall_threshold_m:
@@ -150,10 +175,13 @@ class ClimbMonitor:
         return out
 
     def report(self) -> dict[str, Any]:
-        """climbed_m, mean_speed_mps (over the observed window), max_slip_m, fell, faults."""
+        """climbed_m, mean_speed_mps (over the observed window from ``speed_from_s``),
+        max_slip_m, fell, faults."""
         climbed = self.axial_m[-1] if self.axial_m else 0.0
-        span = self.t_s[-1] - self.t_s[0] if len(self.t_s) > 1 else 0.0
-        moved = climbed - self.axial_m[0] if self.axial_m else 0.0
+        first = int(np.searchsorted(self.t_s, self.speed_from_s - 1e-9))
+        first = min(first, max(len(self.t_s) - 1, 0))
+        span = self.t_s[-1] - self.t_s[first] if len(self.t_s) > 1 else 0.0
+        moved = climbed - self.axial_m[first] if self.axial_m else 0.0
         return {
             "climbed_m": round(climbed, 6),
             "mean_speed_mps": round(moved / span, 6) if span > 0 else 0.0,
@@ -161,6 +189,51 @@ class ClimbMonitor:
             "fell": self.fell,
             "faults": self.faults(),
         }
+
+
+@dataclass
+class TorqueTracking:
+    """SEA torque tracking (pure): the spring torque estimates of J2/J3 (``joint_states``
+    effort) against the newest setpoint on ``sea_setpoints``, from the first setpoint on."""
+
+    setpoint_nm: np.ndarray | None = None
+    setpoints: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    _sum_sq: np.ndarray = field(default_factory=lambda: np.zeros(len(SEA_JOINTS)))
+    _count: int = 0
+    _last_t_s: float = 0.0
+
+    def set_setpoint(self, effort_nm: Any) -> None:
+        """A new setpoint (Nm, J2, J3), valid from the newest sample's time on."""
+        self.setpoint_nm = np.asarray(effort_nm, dtype=float).copy()
+        self.setpoints.append((self._last_t_s, self.setpoint_nm))
+
+    def add(self, t_s: float, torque_nm: Any) -> None:
+        """One sample of the measured torques (Nm, J2, J3) at ``t_s``."""
+        self._last_t_s = t_s
+        if self.setpoint_nm is not None:
+            self._sum_sq += (np.asarray(torque_nm, dtype=float) - self.setpoint_nm) ** 2
+            self._count += 1
+
+    def rms_error_nm(self) -> list[float] | None:
+        """RMS of measured − setpoint per SEA (Nm), None before any setpoint sample."""
+        if self._count == 0:
+            return None
+        return [round(float(v), 6) for v in np.sqrt(self._sum_sq / self._count)]
+
+
+def verdict(report: dict[str, Any]) -> str:
+    """One line on what the robot physically did (from the report's fields)."""
+    if report["fell"]:
+        return f"SLIPS: lost its grip (net {report['climbed_m']:+.3f} m, see faults)"
+    if any(f.startswith("lost wall contact") for f in report["faults"]):
+        return "LOST THE WALL: no wall contact (see faults)"
+    if abs(report["climbed_m"]) < 0.005:
+        return f"HOLDS: net {1000 * report['climbed_m']:+.1f} mm"
+    way = "climbs" if report["climbed_m"] > 0 else "descends"
+    return (
+        f"HOLDS and {way} {report['climbed_m']:+.3f} m at {report['mean_speed_mps']:+.4f} m/s "
+        f"mean, max slip {report['max_slip_m']:.4f} m"
+    )
 
 
 class ProgressBar:
@@ -189,8 +262,15 @@ class ProgressBar:
             self.stream.flush()
 
 
-def plot_climb(monitor: ClimbMonitor, path: Path, title: str) -> None:
-    """Axial displacement, per-module normal force and joint torques vs time (Agg backend)."""
+def plot_climb(
+    monitor: ClimbMonitor,
+    path: Path,
+    title: str,
+    tracking: TorqueTracking | None = None,
+    commanded: bool = True,
+) -> None:
+    """Axial displacement (with the commanded line), per-module normal force and joint torques
+    (with the SEA setpoints, dashed) vs time (Agg backend)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -200,7 +280,11 @@ def plot_climb(monitor: ClimbMonitor, path: Path, title: str) -> None:
     t = np.asarray(monitor.t_s)
     if t.size:
         ax_x.plot(t, monitor.axial_m, label="ground truth")
-        ax_x.plot(t, monitor.axial_m[0] + monitor.speed_mps * (t - t[0]), "--", label="commanded")
+        if commanded:
+            t0 = max(t[0], monitor.speed_from_s)
+            x0 = float(np.interp(t0, t, monitor.axial_m))
+            line = x0 + monitor.speed_mps * np.maximum(t - t0, 0.0)
+            ax_x.plot(t, line, "--", label="commanded")
         normal = np.asarray(monitor.normal_n)
         for i, name in enumerate(MODULES):
             ax_n.plot(t, normal[:, i], label=name)
@@ -208,6 +292,21 @@ def plot_climb(monitor: ClimbMonitor, path: Path, title: str) -> None:
         torques = np.asarray(monitor.joint_torque_nm)
         for j, name in enumerate(PASSIVE_JOINTS):
             ax_t.plot(monitor.state_t_s, torques[:, j], label=name)
+        if tracking is not None and tracking.setpoints:
+            end = monitor.state_t_s[-1]
+            times = [max(ts, monitor.state_t_s[0]) for ts, _ in tracking.setpoints] + [end]
+            values = np.array([sp for _, sp in tracking.setpoints])
+            for k, name in enumerate(SEA_JOINTS):
+                ys = [*values[:, k], values[-1, k]]
+                ax_t.step(
+                    times,
+                    ys,
+                    "--",
+                    where="post",
+                    color="k",
+                    lw=0.8,
+                    label=f"{name} setpoint" if k == 0 else None,
+                )
     ax_x.set_ylabel("axial displacement [m]")
     ax_n.set_ylabel("wall normal force [N]")
     ax_t.set_ylabel("joint torque [Nm]")
@@ -258,6 +357,22 @@ def _rtf(text: str) -> float:
     return 0.0 if text == "max" else _non_negative(text)
 
 
+def _joy_script(text: str) -> Any:
+    from crawler_control.joy_script import JoyScriptError, load_joy_script
+
+    try:
+        return load_joy_script(text)
+    except JoyScriptError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _new_path(text: str) -> Path:
+    path = Path(text)
+    if path.exists():
+        raise argparse.ArgumentTypeError(f"{text} exists; a bag is never overwritten")
+    return path
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``omnicrawler run`` (errors go through ``parser.error``: one line, exit 2)."""
     parser.add_argument(
@@ -270,12 +385,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--speed",
         type=_finite,
         default=0.1,
-        help="crawl speed, m/s (+ = toward module 1; %(default)s)",
+        help="crawl speed sent on cmd_body, m/s (+ = toward module 1; %(default)s)",
     )
     parser.add_argument(
         "--duration", type=_non_negative, default=10.0, help="sim time, s (%(default)s)"
     )
+    parser.add_argument(
+        "--settle",
+        type=_non_negative,
+        default=0.0,
+        metavar="S",
+        help="hold this long (sim time) before crawling at --speed, s (%(default)s)",
+    )
     parser.add_argument("--backend", choices=sorted(BACKENDS), default="sim", help="(%(default)s)")
+    parser.add_argument(
+        "--sea",
+        choices=SEA_MODES,
+        default="on",
+        help="on: SEA torque control at J2/J3, scheduled for the pipe; off: passive springs "
+        "instead (the paper's spring-only robot; simulated backends only) (%(default)s)",
+    )
+    parser.add_argument(
+        "--joy-script",
+        type=_joy_script,
+        metavar="FILE",
+        help="replay this joy script through teleop instead of crawling at --speed",
+    )
+    parser.add_argument(
+        "--roll-target-deg",
+        type=_finite,
+        metavar="DEG",
+        help="align the roll about the pipe axis to this angle (roll_alignment), deg",
+    )
     parser.add_argument(
         "--mode",
         choices=("lockstep", "free_run"),
@@ -293,20 +434,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--gui", action="store_true", help="open the pybullet GUI (sim)")
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     parser.add_argument("--plot", type=Path, metavar="PNG", help="write the climb plot here")
+    parser.add_argument(
+        "--log",
+        type=_new_path,
+        metavar="DIR",
+        help="record the contract topics to a rosbag2 bag (MCAP) in this new directory",
+    )
+    parser.add_argument(
+        "--can-log",
+        type=Path,
+        metavar="FILE",
+        help="log every CAN frame (.asc or .blf; can and can-emulated backends)",
+    )
 
 
 @dataclass(frozen=True)
 class RunOptions:
+    """What ``omnicrawler run`` was asked to do (see :func:`add_arguments`)."""
+
     scenario: str
-    speed_mps: float
-    duration_s: float
-    backend: str
-    mode: str
-    rtf: float
-    rate_hz: float | None
-    physics_hz: float | None
-    mu: float | None
-    gui: bool
+    speed_mps: float = 0.1
+    duration_s: float = 10.0
+    backend: str = "sim"
+    mode: str = "lockstep"
+    rtf: float = 0.0
+    rate_hz: float | None = None
+    physics_hz: float | None = None
+    mu: float | None = None
+    gui: bool = False
+    sea: str = "on"
+    joy_script: Any = None  # a crawler_control.joy_script.JoyScript
+    roll_target_deg: float | None = None
+    log_dir: Path | None = None
+    can_log: Path | None = None
+    settle_s: float = 0.0
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> RunOptions:
@@ -321,6 +482,12 @@ class RunOptions:
             args.physics_hz,
             args.mu,
             args.gui,
+            args.sea,
+            args.joy_script,
+            args.roll_target_deg,
+            args.log,
+            args.can_log,
+            args.settle,
         )
 
 
@@ -332,6 +499,159 @@ def _usage_error(message: str) -> Exception:
     from crawler_control.cli import UsageError
 
     return UsageError(f"omnicrawler run: error: {message}")
+
+
+# ---------------------------------------------------------------------------------- the plan
+
+
+@dataclass(frozen=True)
+class Pipe:
+    """The pipe at the robot's start (from the scenario): diameter (m), friction, incline
+    (deg, 90 = vertical), robot roll (deg) and the unit axis toward the robot's front."""
+
+    diameter_m: float
+    mu: float
+    incline_deg: float
+    roll_deg: float
+    axis: tuple[float, float, float]
+
+    @classmethod
+    def of(cls, scenario: Any, mu: float | None = None) -> Pipe:
+        """From a `crawler_sim_bridge.scenario.Scenario`; ``mu`` replaces its friction."""
+        _, tangent, _, _ = scenario.main.frame_at(scenario.start_s_m)
+        axis = tuple(float(v) for v in np.asarray(tangent) / np.linalg.norm(tangent))
+        incline = math.degrees(math.asin(float(np.clip(axis[2], -1.0, 1.0))))
+        return cls(
+            scenario.start_diameter_m,
+            float(scenario.mu if mu is None else mu),
+            round(incline, 9),
+            scenario.roll_deg,
+            axis,  # type: ignore[arg-type]
+        )
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """What the bringup derives from the options, the scenario and ``config/run.yaml`` (pure).
+
+    ``sim_kwargs``: SimBackend ``joints`` / ``preload_from`` for simulated backends (empty for
+    ``can``); ``params``: parameter overrides per node name (on top of the node's YAML);
+    ``sea_model`` / ``sea_setpoints_nm``: the schedule (None with ``--sea off``);
+    ``load_share``: module_sync's load share (the statics normal forces of the clamping case).
+    """
+
+    pipe: Pipe
+    sim_kwargs: dict[str, Any]
+    params: dict[str, dict[str, Any]]
+    sea_model: str | None
+    sea_setpoints_nm: tuple[float, float] | None
+    load_share: tuple[float, float, float]
+    sim_time: bool
+
+
+def _solve(params: Any, case: Any, model: str, fallback: str, margin: float = 1.0) -> Any:
+    """The statics optimum with ``model``, or with ``fallback`` where ``model`` does not apply
+    (the paper model is vertical-only). Raises ValueError if infeasible."""
+    from crawler_control import statics
+
+    try:
+        result = statics.solve(params, case, model=model, margin=margin)
+    except ValueError:
+        model = fallback
+        result = statics.solve(params, case, model=model, margin=margin)
+    if not result.feasible or result.torque_nm is None:
+        raise ValueError(
+            f"statics ({model}) for D = {case.diameter_m} m, μ = {case.mu}, incline "
+            f"{case.incline_deg:g}°: {result.message}"
+        )
+    return result, model
+
+
+def spring_joints(params: Any, design: dict[str, Any], diameter_m: float) -> dict[str, Any]:
+    """SimBackend ``joints`` overrides for torsion springs designed as ``design`` (statics
+    model, μ, margin) in a vertical pipe of the robot's design diameter, with the paper's
+    stiffness k = τ/Δθ, wound up by the wind-up of a pipe of ``diameter_m``. Raises ValueError
+    if the design case is infeasible."""
+    from crawler_control import statics
+
+    case = statics.PipeCase(params.design_pipe_diameter_m, float(design["mu"]), 90.0, 0.0)
+    result, _ = _solve(params, case, design["model"], design["model"], float(design["margin"]))
+    k_deg = np.abs(
+        np.array(result.torque_nm) / np.array(statics.windup_deg(params, case.diameter_m))
+    )
+    preload = k_deg * np.array(statics.windup_deg(params, diameter_m))
+    return {
+        j: {"preload_nm": float(t), "stiffness_nm_per_rad": float(math.degrees(k))}
+        for j, t, k in zip(PASSIVE_JOINTS, preload, k_deg, strict=True)
+    }
+
+
+def plan_run(opts: RunOptions, config: dict[str, Any] | None = None) -> RunPlan:
+    """The plan of a run. ``config`` is the ``run`` mapping of ``config/run.yaml`` (default:
+    that file). Raises ValueError for an infeasible schedule or spring design, or ``--sea off``
+    on the real bus."""
+    from crawler_control import statics
+    from crawler_control.config import RobotParams, load_yaml
+    from crawler_sim_bridge.scenario import load_scenario
+
+    cfg = config if config is not None else load_yaml("run.yaml")["run"]
+    robot = RobotParams.from_yaml()
+    scenario = load_scenario(opts.scenario)
+    pipe = Pipe.of(scenario, opts.mu)
+    simulated = opts.backend != "can"
+    if opts.sea == "off" and not simulated:
+        raise ValueError("--sea off swaps the SEAs for springs: simulated backends only")
+    springs, schedule = cfg["springs"], cfg["sea_schedule"]
+    joints: dict[str, Any] = {}
+    if simulated and scenario.preload_from is None:
+        joints = spring_joints(robot, springs, pipe.diameter_m)
+    if opts.sea == "off":
+        for j in SEA_JOINTS:
+            joints[j] = {**joints.get(j, {}), "mode": "spring"}
+    case = statics.PipeCase(pipe.diameter_m, pipe.mu, pipe.incline_deg, pipe.roll_deg)
+    if opts.sea == "on":
+        result, sea_model = _solve(
+            robot, case, schedule["model"], schedule["fallback_model"], float(schedule["margin"])
+        )
+        setpoints = (float(result.torque_nm[1]), float(result.torque_nm[2]))
+        share_case = case
+        share_model = sea_model
+    else:
+        sea_model, setpoints = None, None
+        share_case = statics.PipeCase(
+            pipe.diameter_m, float(springs["mu"]), pipe.incline_deg, pipe.roll_deg
+        )
+        share_model = springs["model"]
+    shared, _ = _solve(robot, share_case, share_model, schedule["fallback_model"])
+    normal = np.asarray(shared.normal_n, dtype=float)
+    share = tuple(float(v) for v in (normal / normal.max() if normal.max() > 0 else normal + 1))
+    params: dict[str, dict[str, Any]] = {
+        "module_sync": {
+            "pipe_diameter_m": pipe.diameter_m,
+            "load.incline_deg": pipe.incline_deg,
+            "load.share": list(share),
+        },
+        "roll_alignment": {"pipe_axis": list(pipe.axis)},
+    }
+    if opts.sea == "on":
+        params["sea_torque_controller"] = {
+            "setpoint_source": "schedule",
+            "schedule.diameter_m": pipe.diameter_m,
+            "schedule.mu": pipe.mu,
+            "schedule.incline_deg": pipe.incline_deg,
+            "schedule.roll_deg": pipe.roll_deg,
+            "schedule.margin": float(schedule["margin"]),
+            "schedule.model": sea_model,
+        }
+    return RunPlan(
+        pipe,
+        {"joints": joints} if simulated else {},
+        params,
+        sea_model,
+        setpoints,
+        share,  # type: ignore[arg-type]
+        simulated,
+    )
 
 
 # ---------------------------------------------------------------------------------- composition
@@ -367,51 +687,155 @@ def _make_executor(context: Any) -> tuple[Any, str]:
         return SingleThreadedExecutor(context=context), "SingleThreadedExecutor"
 
 
-class Bringup:
-    """The nodes of one run on one executor. Close with :meth:`close` (idempotent)."""
+def _make_bridge(opts: RunOptions, plan: RunPlan, module: Any, **node_kwargs: Any) -> Any:
+    """The bridge node; for simulated backends with the SimBackend set up as planned."""
+    if opts.backend == "can":
+        return module.make_node(**node_kwargs)
+    from crawler_sim_bridge.backend import SimBackend
 
-    def __init__(self, opts: RunOptions) -> None:
+    def plant(params: dict[str, Any]) -> Any:
+        mu = params["mu"]
+        return SimBackend(
+            params["scenario"],
+            physics_hz=params["physics_hz"],
+            gui=params["gui"],
+            mu=None if mu < 0 else mu,
+            **plan.sim_kwargs,
+        )
+
+    if opts.backend == "sim":
+        from crawler_control.bridge_node import BridgeNode
+
+        return BridgeNode(
+            plant, node_name=module.NODE_NAME, backend_specs=module.BACKEND_SPECS, **node_kwargs
+        )
+    from crawler_hw_bridge.backend import CanConfig
+    from crawler_hw_bridge.emulated import EmulatedCanBackend
+
+    return module.HwBridgeNode(
+        lambda p: EmulatedCanBackend(plant(p), config=CanConfig.from_params(p)),
+        node_name=module.NODE_NAME,
+        backend_specs=module.BACKEND_SPECS,
+        **node_kwargs,
+    )
+
+
+class Bringup:
+    """The nodes of one run on one executor. Close with :meth:`close` (idempotent).
+
+    Raises ValueError (bad parameters, a joy script the pad cannot play), and whatever the
+    backend raises when it starts.
+    """
+
+    def __init__(self, opts: RunOptions, plan: RunPlan) -> None:
         import rclpy
         from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
 
         from crawler_control.bridge_node import BRIDGE_SPECS
-        from crawler_control.config import RobotParams
-        from crawler_control.run_nodes import CrawlCommander, RunRecorder
+        from crawler_control.config import config_dir
+        from crawler_control.module_sync_node import ModuleSyncNode
+        from crawler_control.roll_alignment_node import RollAlignmentNode
+        from crawler_control.run_nodes import JoyReplayer, RunCommander, RunRecorder
+        from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
+        from crawler_control.teleop_node import TeleopNode
 
         bridge_module = _bridge_module(opts.backend)
-        self.opts = opts
+        self.opts, self.plan = opts, plan
         self.context = rclpy.Context()
         # No rclpy signal handlers: `execute` handles SIGINT itself (rclpy's handler does not
         # stop a spin on a non-default context).
         rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.nodes: list[Any] = []
+        self.log: Any = None
         self.stepping_wall_s = 0.0
+        ctx = self.context
+        sim_time = [Parameter("use_sim_time", value=True)] if plan.sim_time else []
         try:
-            self.executor, self.executor_name = _make_executor(self.context)
+            self.executor, self.executor_name = _make_executor(ctx)
+            lockstep = [Topics.MODULE_COMMANDS] + (
+                [Topics.SEA_COMMANDS] if opts.sea == "on" else []
+            )
             overrides = {
                 "backend": opts.backend,
                 "scenario": opts.scenario,
                 "gui": opts.gui,
                 "mode": opts.mode,
                 "real_time_factor": opts.rtf,
-                "lockstep_topics": [Topics.MODULE_COMMANDS],
+                "lockstep_topics": lockstep,
                 "publish_rate_hz": opts.rate_hz,
                 "physics_hz": opts.physics_hz,
                 "mu": opts.mu,
+                "log_file": None if opts.can_log is None else str(opts.can_log),
             }
             names = {spec.name for spec in (*BRIDGE_SPECS, *bridge_module.BACKEND_SPECS)}
             params = [Parameter(k, value=v) for k, v in overrides.items() if v is not None]
-            self.bridge = bridge_module.make_node(
-                context=self.context,
-                parameter_overrides=[p for p in params if p.name in names],
-                paused=True,
+            self.bridge = self.add(
+                _make_bridge(
+                    opts,
+                    plan,
+                    bridge_module,
+                    context=ctx,
+                    parameter_overrides=[p for p in params if p.name in names],
+                    paused=True,
+                )
             )
-            self.add(self.bridge)
-            radius = RobotParams.from_yaml().sprocket_radius_m
-            self.monitor = ClimbMonitor(opts.speed_mps)
-            self.add(CrawlCommander(opts.speed_mps / radius, context=self.context))
-            self.recorder = self.add(RunRecorder(self.monitor, context=self.context))
+
+            def controller(cls: type, name: str, *files: str) -> Any:
+                args = ["--ros-args"]
+                for f in files:
+                    args += ["--params-file", str(config_dir() / f)]
+                values = plan.params.get(name, {})
+                return self.add(
+                    cls(
+                        context=ctx,
+                        cli_args=args,
+                        parameter_overrides=[Parameter(k, value=v) for k, v in values.items()]
+                        + sim_time,
+                    )
+                )
+
+            self.teleop = controller(TeleopNode, "teleop", "teleop.yaml", "teleop_xbox.yaml")
+            self.module_sync = controller(ModuleSyncNode, "module_sync", "module_sync.yaml")
+            self.roll_alignment = controller(
+                RollAlignmentNode, "roll_alignment", "roll_alignment.yaml"
+            )
+            self.sea = None
+            if opts.sea == "on":
+                self.sea = controller(
+                    SeaTorqueControllerNode, "sea_torque_controller", "sea_torque_controller.yaml"
+                )
+            joy = opts.joy_script
+            roll = None if opts.roll_target_deg is None else math.radians(opts.roll_target_deg)
+            self.commander = self.add(
+                RunCommander(
+                    None if joy is not None else opts.speed_mps,
+                    roll,
+                    self.bridge.now_s() + opts.settle_s,
+                    context=ctx,
+                    parameter_overrides=sim_time,
+                )
+            )
+            self.replayer = None
+            if joy is not None:
+                from crawler_control.joy_script import JoyPlayer
+
+                player = JoyPlayer(joy.bind(self.teleop.config), joy.rate_hz)
+                self.replayer = self.add(JoyReplayer(player, self.bridge.now_s(), context=ctx))
+            self.monitor = (
+                ClimbMonitor(0.0)
+                if joy is not None
+                else ClimbMonitor(opts.speed_mps, self.bridge.now_s() + opts.settle_s)
+            )
+            self.tracking = TorqueTracking()
+            self.recorder = self.add(RunRecorder(self.monitor, self.tracking, context=ctx))
+            if opts.log_dir is not None:
+                from crawler_control.telemetry import record_topics
+
+                logger = self.add(
+                    rclpy.create_node("telemetry", context=ctx, parameter_overrides=sim_time)
+                )
+                self.log = record_topics(logger, opts.log_dir, LOG_TOPICS)
         except BaseException:
             self.close()
             raise
@@ -422,19 +846,46 @@ class Bringup:
         self.executor.add_node(node)
         return node
 
+    def _ready(self) -> bool:
+        b = self.bridge
+        states = 2 + (self.sea is not None) + (self.log is not None)
+        states += self.replayer is not None or self.commander.speed_mps is not None
+        clocks = sum(1 for n in self.nodes if n is not b and n.get_parameter("use_sim_time").value)
+        return (
+            b.count_subscribers(Topics.JOINT_STATES) >= states
+            and b.count_publishers(Topics.MODULE_COMMANDS) >= 1
+            and (self.sea is None or b.count_publishers(Topics.SEA_COMMANDS) >= 1)
+            and b.count_subscribers(Topics.GROUND_TRUTH_CONTACTS) >= 1
+            and b.count_subscribers(Topics.CLOCK) >= clocks
+            and b.count_subscribers(Topics.BODY_COMMAND) >= 1
+            and (self.replayer is None or b.count_subscribers(Topics.JOY) >= 1)
+        )
+
     def wait_for_discovery(self, timeout_s: float = 10.0) -> bool:
-        """Spin until the bridge and the commander see each other (False on timeout)."""
+        """Spin until the nodes see each other, then until the inputs of the start have arrived
+        (the crawl command at module_sync, the SEA schedule at the recorder, the roll target at
+        roll_alignment), so that every run starts alike. False on timeout."""
+        from crawler_control.roll_alignment import Phase
+
         deadline = time.monotonic() + timeout_s
-        bridge = self.bridge
-        while time.monotonic() < deadline:
-            if (
-                bridge.count_subscribers(Topics.JOINT_STATES) >= 2
-                and bridge.count_publishers(Topics.MODULE_COMMANDS) >= 1
-                and bridge.count_subscribers(Topics.GROUND_TRUTH_CONTACTS) >= 1
-            ):
-                return True
+        while not self._ready():
+            if time.monotonic() > deadline:
+                return False
             self.executor.spin_once(timeout_sec=0.02)
-        return False
+        speed = self.commander.speed_mps if self.commander.publish_command() else None
+        checks = [
+            lambda: speed is None or self.module_sync.core.references(0.0)[0] == speed,
+            lambda: self.sea is None or self.tracking.setpoint_nm is not None,
+            lambda: (
+                self.opts.roll_target_deg is None
+                or self.roll_alignment.core.phase is Phase.ALIGNING
+            ),
+        ]
+        while not all(check() for check in checks):
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.02)
+        return True
 
     def run(
         self,
@@ -486,7 +937,16 @@ class Bringup:
         while time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.01)
 
+    def roll_error_deg(self) -> float | None:
+        """Roll target − measured roll about the pipe axis at the end (IMU), deg."""
+        orientation = self.recorder.last_orientation
+        if self.opts.roll_target_deg is None or orientation is None:
+            return None
+        roll = math.degrees(roll_about_axis(orientation, self.plan.pipe.axis))
+        return round(math.remainder(self.opts.roll_target_deg - roll, 360.0), 3)
+
     def close(self) -> None:
+        """Shut the nodes down (safe commands), flush and close the bag, destroy the nodes."""
         import rclpy
 
         for node in reversed(self.nodes):
@@ -494,6 +954,8 @@ class Bringup:
         executor = getattr(self, "executor", None)
         if executor is not None:
             executor.shutdown()
+        if self.log is not None:
+            self.log.close()
         for node in reversed(self.nodes):
             node.destroy_node()
         self.nodes = []
@@ -505,6 +967,7 @@ class RunResult:
     report: dict[str, Any]
     monitor: ClimbMonitor
     completed: bool
+    tracking: TorqueTracking = field(default_factory=TorqueTracking)
 
 
 def execute(opts: RunOptions, progress: Callable[[float], None] = lambda _t: None) -> RunResult:
@@ -535,10 +998,11 @@ def _execute(
 
     wall0 = time.monotonic()
     try:
-        bringup = Bringup(opts)
+        plan = plan_run(opts)
+        bringup = Bringup(opts, plan)
     except UsageError:
         raise
-    except ValueError as exc:  # parameters the bridge or the backend rejected
+    except ValueError as exc:  # parameters the nodes or the backend rejected, an infeasible plan
         raise _usage_error(str(exc)) from None
     except Exception as exc:  # the backend did not start (no bus, no world): one line
         raise BackendStartError(f"{type(exc).__name__}: {exc}") from exc
@@ -554,7 +1018,13 @@ def _execute(
             "backend": opts.backend,
             "sim_time_s": round(sim_time, 6),
             **bringup.monitor.report(),
-            "speed_cmd_mps": opts.speed_mps,
+            "sea": opts.sea,
+            "torque_rms_error_nm": bringup.tracking.rms_error_nm(),
+            "sea_setpoints_nm": None
+            if plan.sea_setpoints_nm is None
+            else [round(v, 6) for v in plan.sea_setpoints_nm],
+            "speed_cmd_mps": None if opts.joy_script is not None else opts.speed_mps,
+            "settle_s": opts.settle_s,
             "mode": opts.mode,
             "publish_rate_hz": bridge.params["publish_rate_hz"],
             "executor": bringup.executor_name,
@@ -563,13 +1033,22 @@ def _execute(
             "loop_rate_hz": round(bridge.cycles / stepping, 1),
             "lockstep_stalls": bridge.lockstep_stalls,
         }
+        if opts.roll_target_deg is not None:
+            report["roll_error_deg"] = bringup.roll_error_deg()
+        if opts.joy_script is not None:
+            report["joy_script"] = opts.joy_script.source
+            report["joy_messages"] = bringup.replayer.sent
         if not discovered:
             report["faults"].append("controllers not discovered within 10 s wall (ran anyway)")
         if not completed:
             report["faults"].append("interrupted")
-        return RunResult(report, bringup.monitor, completed)
     finally:
         bringup.close()
+    if opts.log_dir is not None:
+        report["log"] = str(opts.log_dir)
+        report["log_messages"] = dict(bringup.log.counts)
+    report["verdict"] = verdict(report)
+    return RunResult(report, bringup.monitor, completed, bringup.tracking)
 
 
 def _scenario_label(scenario: str) -> str:
@@ -578,17 +1057,28 @@ def _scenario_label(scenario: str) -> str:
 
 def _human(report: dict[str, Any]) -> str:
     faults = report["faults"]
-    return "\n".join(
-        [
-            f"omnicrawler run: {report['scenario']} on {report['backend']}: "
-            f"{report['sim_time_s']:.2f} s sim in {report['wall_time_s']:.1f} s wall "
-            f"({report['real_time_factor']}× real time, {report['mode']})",
-            f"  climbed {report['climbed_m']:+.4f} m, mean {report['mean_speed_mps']:+.4f} m/s "
-            f"(commanded {report['speed_cmd_mps']:+.3f}); max slip {report['max_slip_m']:.4f} m; "
-            f"fell: {'YES' if report['fell'] else 'no'}",
-            "  faults: " + ("none" if not faults else "; ".join(faults)),
-        ]
-    )
+    commanded = report["speed_cmd_mps"]
+    rms = report["torque_rms_error_nm"]
+    lines = [
+        f"omnicrawler run: {report['scenario']} on {report['backend']}, SEAs {report['sea']}: "
+        f"{report['sim_time_s']:.2f} s sim in {report['wall_time_s']:.1f} s wall "
+        f"({report['real_time_factor']}× real time, {report['loop_rate_hz']:.0f} Hz loop, "
+        f"{report['mode']})",
+        f"  climbed {report['climbed_m']:+.4f} m, mean {report['mean_speed_mps']:+.4f} m/s "
+        + (f"(commanded {commanded:+.3f})" if commanded is not None else "(joy script)")
+        + f"; max slip {report['max_slip_m']:.4f} m; fell: {'YES' if report['fell'] else 'no'}",
+    ]
+    if report["sea_setpoints_nm"] is not None:
+        j2, j3 = report["sea_setpoints_nm"]
+        tracking = "n/a" if rms is None else f"{1000 * rms[0]:.1f} / {1000 * rms[1]:.1f} mNm"
+        lines.append(f"  SEA setpoints J2/J3 {j2:.3f} / {j3:.3f} Nm, RMS tracking error {tracking}")
+    if "roll_error_deg" in report:
+        lines.append(f"  roll error at the end: {report['roll_error_deg']}°")
+    lines.append("  faults: " + ("none" if not faults else "; ".join(faults)))
+    if "log" in report:
+        lines.append(f"  telemetry: {report['log']} ({sum(report['log_messages'].values())} msgs)")
+    lines.append(f"  verdict: {report['verdict']}")
+    return "\n".join(lines)
 
 
 @contextlib.contextmanager
@@ -627,8 +1117,15 @@ def handler(args: argparse.Namespace) -> int:
         plot_climb(
             result.monitor,
             args.plot,
-            f"{report['scenario']}: {report['speed_cmd_mps']:+.3f} m/s commanded "
-            f"({report['backend']}, {report['mode']})",
+            f"{report['scenario']}, SEAs {report['sea']}: "
+            + (
+                f"{report['speed_cmd_mps']:+.3f} m/s commanded"
+                if report["speed_cmd_mps"] is not None
+                else "joy script"
+            )
+            + f" ({report['backend']}, {report['mode']})",
+            result.tracking,
+            commanded=report["speed_cmd_mps"] is not None,
         )
         report["plot"] = str(args.plot)
     print(json.dumps(report) if args.json else _human(report))

@@ -1,28 +1,41 @@
-"""Thin nodes of the ``omnicrawler run`` composition besides the bridge.
+"""Thin nodes of the ``omnicrawler run`` bringup besides the bridge and the controllers.
 
-- :class:`CrawlCommander`: the open-loop stand-in for teleop + module_sync — answers every
-  ``joint_states`` with one constant ``module_commands`` message stamped like that state (so the
-  bridge's lockstep counts it as the answer).
-- :class:`RunRecorder`: listens to ground truth, joint states and ``/diagnostics`` and feeds the
-  pure :class:`crawler_control.run.ClimbMonitor`.
+- :class:`RunCommander`: the operator of a scripted run — ``cmd_body`` at a constant crawl speed
+  (re-sent every ``refresh_s`` of sim time, so module_sync's ``cmd_timeout_s`` never trips) and
+  optionally a latched ``roll_target``.
+- :class:`JoyReplayer`: replays a joy script (:mod:`crawler_control.joy_script`) on ``joy``,
+  stamped with the sim time of the state it is published on (teleop checks the stamp).
+- :class:`RunRecorder`: listens to ground truth, joint states, IMU, SEA setpoints and
+  ``/diagnostics`` (from the second state on: until the first has been answered, the
+  controllers rightly report that they are waiting for it) and feeds the pure
+  :class:`crawler_control.run.ClimbMonitor` and :class:`crawler_control.run.TorqueTracking`.
+
+The first two are driven by ``joint_states`` (the bridge's cycle), not by timers, so that a
+lockstep run does the same thing at the same sim time on every run.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from rclpy.node import Node
+from sensor_msgs.msg import Joy
+from std_msgs.msg import Float64
 
-from crawler_control.run import ClimbMonitor
+from crawler_control.joy_script import JoyPlayer
+from crawler_control.run import ClimbMonitor, TorqueTracking
 from crawler_msgs_py.errors import MalformedMessageError
 from crawler_msgs_py.messages import (
+    BodyCommand,
     ContactTruth,
     Diagnostic,
-    ModuleCommand,
     RobotState,
+    SeaSetpoint,
+    s_to_stamp,
     stamp_to_s,
 )
-from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS, Topics
+from crawler_msgs_py.names import SEA_JOINTS, Topics
 from crawler_msgs_py.topics import TOPICS
 
 
@@ -31,36 +44,94 @@ def _sub(node: Node, topic: str, callback: Any) -> None:
     node.create_subscription(spec.msg_type, spec.name, callback, spec.qos)
 
 
-class CrawlCommander(Node):
-    """Constant crawl: every drive at ``sprocket_radps`` (+ = toward module 1), roll held at 0."""
+def _pub(node: Node, topic: str) -> Any:
+    spec = TOPICS[topic]
+    return node.create_publisher(spec.msg_type, spec.name, spec.qos)
 
-    def __init__(self, sprocket_radps: float, **node_kwargs: Any) -> None:
-        super().__init__("crawl_commander", **node_kwargs)
-        velocity = [sprocket_radps if n in DRIVE_JOINTS else 0.0 for n in MODULE_ACTUATORS]
-        self._command = ModuleCommand(velocity=velocity)
-        spec = TOPICS[Topics.MODULE_COMMANDS]
-        self._pub = self.create_publisher(spec.msg_type, spec.name, spec.qos)
+
+class RunCommander(Node):
+    """``cmd_body`` = (``speed_mps``, 0) from backend time ``start_s`` on, unless ``speed_mps``
+    is None; ``roll_target_rad`` (latched) when given. Call :meth:`publish_command` once the
+    subscribers are matched (it publishes at once when ``start_s`` is 0)."""
+
+    def __init__(
+        self,
+        speed_mps: float | None,
+        roll_target_rad: float | None = None,
+        start_s: float = 0.0,
+        refresh_s: float = 0.1,
+        **node_kwargs: Any,
+    ) -> None:
+        super().__init__("run_commander", **node_kwargs)
+        self.speed_mps, self.start_s, self.refresh_s = speed_mps, start_s, refresh_s
+        self._next_s = start_s
+        if speed_mps is not None:
+            self._command = BodyCommand(speed_mps).to_msg()
+            self._cmd_pub = _pub(self, Topics.BODY_COMMAND)
+            _sub(self, Topics.JOINT_STATES, self._on_state)
+        if roll_target_rad is not None:
+            _pub(self, Topics.ROLL_TARGET).publish(Float64(data=float(roll_target_rad)))
+
+    def publish_command(self) -> bool:
+        """Publish ``cmd_body`` now if the crawl starts at once; True if it did."""
+        if self.speed_mps is None or self.start_s > 0.0:
+            return False
+        self._cmd_pub.publish(self._command)
+        self._next_s = self.refresh_s
+        return True
+
+    def _on_state(self, msg: Any) -> None:
+        if stamp_to_s(msg.header.stamp) >= self._next_s - 1e-9:
+            self._next_s += self.refresh_s
+            self._cmd_pub.publish(self._command)
+
+
+class JoyReplayer(Node):
+    """Publishes ``player``'s Joy messages on ``joy``; script time 0 is backend time
+    ``start_s``."""
+
+    def __init__(self, player: JoyPlayer, start_s: float = 0.0, **node_kwargs: Any) -> None:
+        super().__init__("joy_replayer", **node_kwargs)
+        self.player, self.start_s = player, start_s
+        self.sent = 0
+        self._pub = _pub(self, Topics.JOY)
         _sub(self, Topics.JOINT_STATES, self._on_state)
 
     def _on_state(self, msg: Any) -> None:
-        self._pub.publish(self._command.to_msg(stamp_to_s(msg.header.stamp)))
+        t = stamp_to_s(msg.header.stamp)
+        due = self.player.due(t - self.start_s)
+        if due is not None:
+            joy = Joy(axes=[float(a) for a in due[0]], buttons=[int(b) for b in due[1]])
+            joy.header.stamp = s_to_stamp(t)
+            self._pub.publish(joy)
+            self.sent += 1
 
 
 class RunRecorder(Node):
-    """Feeds ``monitor`` from the contract topics (joint states every ``state_period_s`` of
-    sim time, ground truth every sample); counts what it could not parse."""
+    """Feeds ``monitor`` and ``tracking`` from the contract topics (joint torques for the plot
+    every ``state_period_s`` of sim time, everything else every sample); keeps the newest IMU
+    orientation; counts what it could not parse."""
 
     def __init__(
-        self, monitor: ClimbMonitor, state_period_s: float = 0.01, **node_kwargs: Any
+        self,
+        monitor: ClimbMonitor,
+        tracking: TorqueTracking,
+        state_period_s: float = 0.01,
+        **node_kwargs: Any,
     ) -> None:
         super().__init__("run_recorder", **node_kwargs)
-        self.monitor = monitor
+        self.monitor, self.tracking = monitor, tracking
         self.state_period_s = state_period_s
+        self.last_orientation: tuple[float, float, float, float] | None = None
         self._next_state_s = -1.0
+        self._sea_index: list[int] | None = None
+        self._states = 0
         self.malformed = 0
         _sub(self, Topics.GROUND_TRUTH_CONTACTS, self._on_contacts)
         _sub(self, Topics.JOINT_STATES, self._on_state)
         _sub(self, Topics.DIAGNOSTICS, self._on_diagnostics)
+        _sub(self, Topics.SEA_SETPOINTS, self._on_setpoint)
+        _sub(self, Topics.IMU, self._on_imu)
 
     def _parse(self, parse: Any, msg: Any) -> Any:
         try:
@@ -76,9 +147,29 @@ class RunRecorder(Node):
         if contacts is not None:
             self.monitor.add_contacts(contacts)
 
+    def _sea_torques(self, msg: Any) -> tuple[float, ...] | None:
+        """j2, j3 effort of a joint_states message (None if absent or not finite); the index
+        lookup is cached for the publisher's name order."""
+        names, effort = msg.name, msg.effort
+        if len(effort) != len(names):
+            return None
+        idx = self._sea_index
+        if idx is None or any(
+            i >= len(names) or names[i] != j for i, j in zip(idx, SEA_JOINTS, strict=True)
+        ):
+            if not all(j in names for j in SEA_JOINTS):
+                return None
+            idx = self._sea_index = [list(names).index(j) for j in SEA_JOINTS]
+        values = tuple(float(effort[i]) for i in idx)
+        return values if all(math.isfinite(v) for v in values) else None
+
     def _on_state(self, msg: Any) -> None:
-        # Every stamp dates the contacts; the joint torques are only plotted: sample them.
+        self._states += 1
         stamp = stamp_to_s(msg.header.stamp)
+        torques = self._sea_torques(msg)
+        if torques is not None:
+            self.tracking.add(stamp, torques)
+        # Every stamp dates the contacts; the joint torques are only plotted: sample them.
         if stamp < self._next_state_s:
             self.monitor.set_time(stamp)
             return
@@ -87,7 +178,18 @@ class RunRecorder(Node):
             self.monitor.add_state(state)
             self._next_state_s = stamp + self.state_period_s
 
+    def _on_setpoint(self, msg: Any) -> None:
+        setpoint = self._parse(SeaSetpoint.from_msg, msg)
+        if setpoint is not None:
+            self.tracking.set_setpoint(setpoint.effort)
+
+    def _on_imu(self, msg: Any) -> None:
+        o = msg.orientation
+        self.last_orientation = (o.x, o.y, o.z, o.w)
+
     def _on_diagnostics(self, msg: Any) -> None:
+        if self._states < 2:  # the controllers may still report the wait for the first state
+            return
         for status in msg.status:
             entry = self._parse(Diagnostic.from_msg, status)
             if entry is not None:

@@ -1,0 +1,131 @@
+"""The bringup (`omnicrawler run`): the plan it derives from the scenario and config/run.yaml
+(pure), and the paper's headline through the whole ROS stack in one process — bridge, teleop,
+module_sync, roll_alignment, sea_torque_controller — lockstep at 240 Hz, plus the telemetry bag
+read back with rosbags.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from crawler_control.config import RobotParams, load_yaml
+from crawler_control.run import RunOptions, execute, plan_run, spring_joints
+from crawler_control.sea_control import scheduled_setpoints
+from crawler_control.statics import windup_deg
+from crawler_msgs_py.names import ALL_JOINTS, PASSIVE_JOINTS, Topics
+
+RATE = {"physics_hz": 240.0, "rate_hz": 240.0}
+PARAMS = RobotParams.from_yaml()
+RUN = load_yaml("run.yaml")["run"]
+
+
+def test_plan_for_the_headline_pipe():
+    on = plan_run(RunOptions("vertical_glossy", sea="on"))
+    off = plan_run(RunOptions("vertical_glossy", sea="off"))
+    sched = RUN["sea_schedule"]
+    expected = scheduled_setpoints(
+        PARAMS, 0.075, 0.55, 90.0, 0.0, sched["margin"], sched["model"]
+    ).effort
+    assert on.sea_model == sched["model"] and np.allclose(on.sea_setpoints_nm, expected)
+    sea = on.params["sea_torque_controller"]
+    assert sea["setpoint_source"] == "schedule" and sea["schedule.mu"] == 0.55
+    assert sea["schedule.incline_deg"] == pytest.approx(90.0)
+    assert on.params["roll_alignment"]["pipe_axis"] == pytest.approx([0.0, 0.0, 1.0])
+    assert off.sea_model is None and "sea_torque_controller" not in off.params
+    assert {off.sim_kwargs["joints"][j]["mode"] for j in ("j2", "j3")} == {"spring"}
+    assert "mode" not in on.sim_kwargs["joints"]["j2"]
+    # module_sync shares the load by the clamping case's normal forces (m2 carries most)
+    assert np.argmax(on.load_share) == 1 and on.params["module_sync"]["load.share"] == list(
+        on.load_share
+    )
+
+
+def test_spring_design_equals_the_sims_own_preload_in_the_design_pipe():
+    from crawler_sim_bridge.backend import SimBackend
+
+    springs = RUN["springs"]
+    joints = spring_joints(PARAMS, springs, 0.075)
+    design = (springs["model"], springs["mu"], springs["margin"])
+    reference = SimBackend("vertical_glossy", preload_from=design)
+    ours = SimBackend("vertical_glossy", joints=joints)
+    assert np.allclose(ours.preload_nm, reference.preload_nm)
+    for a, b in zip(ours.joint_setup, reference.joint_setup, strict=True):
+        assert a.stiffness_nm_per_rad == pytest.approx(b.stiffness_nm_per_rad)
+    # the same springs in a wider pipe: J1/J4 wound up further, J2/J3 less (k × wind-up)
+    wide = spring_joints(PARAMS, springs, 0.09)
+    ratio = np.array(windup_deg(PARAMS, 0.09)) / np.array(windup_deg(PARAMS, 0.075))
+    for j, r in zip(PASSIVE_JOINTS, ratio, strict=True):
+        assert wide[j]["preload_nm"] == pytest.approx(joints[j]["preload_nm"] * r)
+    assert ratio[0] > 1.0 > ratio[1]
+
+
+def test_plan_in_a_level_pipe_falls_back_to_the_free_body_model():
+    plan = plan_run(RunOptions("horizontal"))
+    assert plan.pipe.incline_deg == pytest.approx(0.0)
+    assert plan.sea_model == RUN["sea_schedule"]["fallback_model"]
+
+
+def test_sea_off_needs_a_simulated_robot():
+    with pytest.raises(ValueError, match="simulated backends only"):
+        plan_run(RunOptions("vertical_glossy", backend="can", sea="off"))
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize(("mu", "holds"), [(0.7, True), (0.55, False)])
+def test_spring_only_robot_holds_at_07_and_slips_at_055(mu, holds):
+    """The springs are preloaded for μ 0.7 with margin 1.1 (config/run.yaml), J2/J3 included."""
+    result = execute(
+        RunOptions("vertical_glossy", speed_mps=0.0, duration_s=1.5, mu=mu, sea="off", **RATE)
+    )
+    r = result.report
+    assert r["sea"] == "off" and r["torque_rms_error_nm"] is None
+    assert r["lockstep_stalls"] == 0
+    t, x = np.array(result.monitor.t_s), np.array(result.monitor.axial_m)
+    drift = x[-1] - x[np.searchsorted(t, 0.5)]
+    if holds:
+        assert not r["fell"] and abs(drift) < 1e-3, r
+        assert r["verdict"].startswith("HOLDS")
+    else:
+        assert r["fell"] and r["climbed_m"] < -0.1, r  # slides down and out
+        assert r["verdict"].startswith("SLIPS")
+
+
+@pytest.mark.ros
+def test_seas_scheduled_for_055_hold_and_climb_half_a_metre_and_the_bag_reads_back(tmp_path):
+    bag = tmp_path / "bag"
+    result = execute(
+        RunOptions("vertical_glossy", duration_s=5.7, settle_s=0.5, sea="on", log_dir=bag, **RATE)
+    )
+    r = result.report
+    t, x = np.array(result.monitor.t_s), np.array(result.monitor.axial_m)
+    settle = np.searchsorted(t, 0.5)
+    assert abs(x[settle]) < 5e-3  # holds at μ 0.55 while settling
+    assert x[-1] - x[settle] >= 0.5 and not r["fell"]
+    assert r["mean_speed_mps"] == pytest.approx(0.1, abs=0.01)
+    assert r["max_slip_m"] < 0.01
+    assert max(r["torque_rms_error_nm"]) < 0.01  # the SEAs track the schedule while climbing
+    assert r["lockstep_stalls"] == 0 and r["loop_rate_hz"] > 0
+    assert not [f for f in r["faults"] if f.startswith("ERROR")]
+
+    counts = r["log_messages"]
+    cycles = round(5.7 * 240)
+    assert counts[Topics.JOINT_STATES] == cycles + 1  # the start state and one per cycle
+    assert counts[Topics.MODULE_COMMANDS] == counts[Topics.SEA_COMMANDS] == cycles + 1
+    assert counts[Topics.SEA_SETPOINTS] == 1 and counts[Topics.E_STOP] == 1
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    read: dict[str, int] = {}
+    setpoint = None
+    with Reader(bag) as reader:
+        for conn, stamp_ns, raw in reader.messages():
+            read[conn.topic] = read.get(conn.topic, 0) + 1
+            if conn.topic == Topics.SEA_SETPOINTS:
+                setpoint = list(typestore.deserialize_cdr(raw, conn.msgtype).effort)
+            if conn.topic == Topics.JOINT_STATES and read[conn.topic] == 1:
+                msg = typestore.deserialize_cdr(raw, conn.msgtype)
+                assert list(msg.name) == list(ALL_JOINTS)
+            assert stamp_ns <= math.ceil(5.7e9)  # stamped with sim time
+    assert read == counts
+    assert setpoint == pytest.approx(r["sea_setpoints_nm"], abs=1e-6)
