@@ -22,10 +22,24 @@ $(STAMP): setup.cfg pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# The paper's headline in sim (docs/bringup.md, "make demo"): springs designed for μ 0.7 hold
+# the robot at μ 0.7 and slip at 0.55; SEA torque control scheduled for μ 0.55 holds and climbs
+# 0.5 m at 0.1 m/s. Plots and rosbag2 (MCAP) bags of each run go to out/.
+DEMO_RUN := $(BIN)/omnicrawler run --speed 0.1 --settle 0.5
 demo: $(STAMP)
 	mkdir -p out
+	rm -rf out/bag_springs_mu070 out/bag_springs_mu055 out/bag_sea_mu055
 	$(BIN)/omnicrawler stiffness --diameter 0.075 --mu 0.7
 	$(BIN)/omnicrawler stiffness --sweep --plot out/stiffness_sweep.png
+	@echo "== spring-only robot (springs for mu 0.7, margin 1.1) at mu 0.7"
+	$(DEMO_RUN) --scenario vertical_acrylic --sea off --duration 2.5 \
+	  --plot out/springs_mu070.png --log out/bag_springs_mu070
+	@echo "== the same robot at mu 0.55 (glossy)"
+	$(DEMO_RUN) --scenario vertical_glossy --sea off --duration 2.5 \
+	  --plot out/springs_mu055.png --log out/bag_springs_mu055
+	@echo "== SEAs at J2/J3, torque control scheduled for mu 0.55"
+	$(DEMO_RUN) --scenario vertical_glossy --sea on --duration 5.7 \
+	  --plot out/sea_mu055.png --log out/bag_sea_mu055
 
 lint: $(STAMP)
 	$(BIN)/ruff check src test bench launch

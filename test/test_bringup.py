@@ -129,3 +129,13 @@ def test_seas_scheduled_for_055_hold_and_climb_half_a_metre_and_the_bag_reads_ba
             assert stamp_ns <= math.ceil(5.7e9)  # stamped with sim time
     assert read == counts
     assert setpoint == pytest.approx(r["sea_setpoints_nm"], abs=1e-6)
+
+
+@pytest.mark.ros
+def test_roll_alignment_through_the_bringup_reports_its_error():
+    r = execute(
+        RunOptions("vertical_acrylic", speed_mps=0.0, duration_s=7.0, roll_target_deg=90.0, **RATE)
+    ).report
+    assert abs(r["roll_error_deg"]) <= 2.0, r  # the spec: final error within 2°
+    assert not r["fell"] and abs(r["climbed_m"]) < 2e-3  # clamped while rolling
+    assert not [f for f in r["faults"] if "roll_alignment" in f]  # done, not aborted

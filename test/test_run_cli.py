@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from crawler_control.cli import main
-from crawler_control.run import ClimbMonitor
+from crawler_control.run import ClimbMonitor, TorqueTracking, verdict
 from crawler_msgs_py.messages import ContactTruth, Diagnostic, Level
 
 ROOT = Path(__file__).parents[1]
@@ -75,6 +75,34 @@ def test_lost_contact_counts_only_after_contact_was_made_and_lasting():
     assert not any("contact" in f for f in monitor.faults())
     _feed(monitor, 0.07 + np.arange(200) * 1e-3, np.zeros(200), normal=0.0)
     assert "lost wall contact at t = 0.020 s" in monitor.faults()
+
+
+def test_torque_tracking_counts_from_the_first_setpoint():
+    tracking = TorqueTracking()
+    tracking.add(0.0, (5.0, 5.0))  # before any setpoint: not counted
+    assert tracking.rms_error_nm() is None
+    tracking.set_setpoint((0.2, 0.3))
+    for t, torques in ((0.1, (0.2, 0.3)), (0.2, (0.23, 0.26)), (0.3, (0.17, 0.34))):
+        tracking.add(t, torques)
+    expected = [np.sqrt(0.0018 / 3), np.sqrt(0.0032 / 3)]
+    assert tracking.rms_error_nm() == pytest.approx(expected, abs=1e-6)  # rounded to µNm
+    assert tracking.setpoints[0][0] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("fields", "start"),
+    [
+        ({"fell": True, "climbed_m": -0.8}, "SLIPS"),
+        ({"faults": ["lost wall contact at t = 1.000 s"]}, "LOST THE WALL"),
+        ({"climbed_m": 0.0004}, "HOLDS: net +0.4 mm"),
+        ({"climbed_m": 0.5, "mean_speed_mps": 0.1}, "HOLDS and climbs +0.500 m at +0.1000"),
+        ({"climbed_m": -0.2, "mean_speed_mps": -0.1}, "HOLDS and descends -0.200 m"),
+    ],
+)
+def test_verdict_table(fields, start):
+    report = {"fell": False, "faults": [], "climbed_m": 0.0, "mean_speed_mps": 0.0}
+    report |= {"max_slip_m": 0.001, **fields}
+    assert verdict(report).startswith(start)
 
 
 def test_warnings_and_errors_from_diagnostics_become_faults_once():
