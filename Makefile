@@ -29,7 +29,8 @@ DEMO_RUN := $(BIN)/omnicrawler run --speed 0.1 --settle 0.5
 demo: $(STAMP)
 	mkdir -p out
 	rm -rf out/bag_springs_mu070 out/bag_springs_mu055 out/bag_sea_mu055
-	$(BIN)/omnicrawler stiffness --diameter 0.075 --mu 0.7
+	@echo "== the spring design of the demo robot (config/run.yaml springs)"
+	$(BIN)/omnicrawler stiffness --diameter 0.075 --mu 0.7 --model paper --margin 1.1
 	$(BIN)/omnicrawler stiffness --sweep --plot out/stiffness_sweep.png
 	@echo "== spring-only robot (springs for mu 0.7, margin 1.1) at mu 0.7"
 	$(DEMO_RUN) --scenario vertical_acrylic --sea off --duration 2.5 \
