@@ -194,8 +194,10 @@ class ClimbMonitor:
 @dataclass
 class TorqueTracking:
     """SEA torque tracking (pure): the spring torque estimates of J2/J3 (``joint_states``
-    effort) against the newest setpoint on ``sea_setpoints``, from the first setpoint on."""
+    effort) against the newest setpoint on ``sea_setpoints``, over the samples from ``from_s``
+    (backend time) on that have a setpoint."""
 
+    from_s: float = 0.0
     setpoint_nm: np.ndarray | None = None
     setpoints: list[tuple[float, np.ndarray]] = field(default_factory=list)
     _sum_sq: np.ndarray = field(default_factory=lambda: np.zeros(len(SEA_JOINTS)))
@@ -210,7 +212,7 @@ class TorqueTracking:
     def add(self, t_s: float, torque_nm: Any) -> None:
         """One sample of the measured torques (Nm, J2, J3) at ``t_s``."""
         self._last_t_s = t_s
-        if self.setpoint_nm is not None:
+        if self.setpoint_nm is not None and t_s >= self.from_s - 1e-9:
             self._sum_sq += (np.asarray(torque_nm, dtype=float) - self.setpoint_nm) ** 2
             self._count += 1
 
@@ -296,7 +298,7 @@ def plot_climb(
             end = monitor.state_t_s[-1]
             times = [max(ts, monitor.state_t_s[0]) for ts, _ in tracking.setpoints] + [end]
             values = np.array([sp for _, sp in tracking.setpoints])
-            for k, name in enumerate(SEA_JOINTS):
+            for k in range(len(SEA_JOINTS)):
                 ys = [*values[:, k], values[-1, k]]
                 ax_t.step(
                     times,
@@ -305,7 +307,7 @@ def plot_climb(
                     where="post",
                     color="k",
                     lw=0.8,
-                    label=f"{name} setpoint" if k == 0 else None,
+                    label="J2/J3 setpoints" if k == 0 else None,
                 )
     ax_x.set_ylabel("axial displacement [m]")
     ax_n.set_ylabel("wall normal force [N]")
@@ -827,7 +829,7 @@ class Bringup:
                 if joy is not None
                 else ClimbMonitor(opts.speed_mps, self.bridge.now_s() + opts.settle_s)
             )
-            self.tracking = TorqueTracking()
+            self.tracking = TorqueTracking(self.bridge.now_s() + opts.settle_s)
             self.recorder = self.add(RunRecorder(self.monitor, self.tracking, context=ctx))
             if opts.log_dir is not None:
                 from crawler_control.telemetry import record_topics
@@ -1070,7 +1072,7 @@ def _human(report: dict[str, Any]) -> str:
     ]
     if report["sea_setpoints_nm"] is not None:
         j2, j3 = report["sea_setpoints_nm"]
-        tracking = "n/a" if rms is None else f"{1000 * rms[0]:.1f} / {1000 * rms[1]:.1f} mNm"
+        tracking = "n/a" if rms is None else f"{1000 * rms[0]:.2f} / {1000 * rms[1]:.2f} mNm"
         lines.append(f"  SEA setpoints J2/J3 {j2:.3f} / {j3:.3f} Nm, RMS tracking error {tracking}")
     if "roll_error_deg" in report:
         lines.append(f"  roll error at the end: {report['roll_error_deg']}°")
