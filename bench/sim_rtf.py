@@ -11,8 +11,9 @@ The full robot in ``vertical_acrylic``, pinned to one core, at 1 kHz and 240 Hz 
   and on the EventsExecutor (what ``omnicrawler run`` uses);
 - ``bridge_500hz``, ``bridge_250hz``: the same at 1 kHz physics publishing at 500 / 250 Hz
   (2 / 4 physics steps per cycle, one read per cycle: raw reads after every step);
-- ``lockstep``: the ``omnicrawler run`` composition (bridge + crawl commander + recorder, one
-  EventsExecutor), every state answered before the next step.
+- ``lockstep``: the full ``omnicrawler run`` bringup (bridge, teleop, module_sync,
+  roll_alignment, sea_torque_controller, commander, recorder on one EventsExecutor), every
+  state answered before the next step.
 
 steps_per_s are physics steps per wall second, rtf sim time per wall time (median of ROUNDS
 interleaved runs of WINDOW_S each); ``ratio`` is bridge over raw. Targets (reported, not

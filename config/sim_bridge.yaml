@@ -16,4 +16,5 @@ sim_bridge:
     physics_hz: 1000.0              # physics steps per sim second
     gui: false                      # pybullet GUI (needs DISPLAY; headless otherwise)
     mu: -1.0                        # wall friction override; < 0 = the scenario's friction_mu
+    sea: "on"                       # J2/J3: SEAs ("on") or passive springs ("off"); springs from config/run.yaml
     snapshot_dir: ""                # where the snapshot service writes PNGs ("" = current directory)

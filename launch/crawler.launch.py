@@ -1,36 +1,62 @@
 """Multi-process bringup on a ROS 2 install:
 
     ros2 launch omnicrawler crawler.launch.py backend:=sim scenario:=vertical_glossy
+    ros2 launch omnicrawler crawler.launch.py backend:=sim scenario:=vertical_glossy sea:=off
     ros2 launch omnicrawler crawler.launch.py backend:=hardware pad:=teleop_ps
 
-One process per node, each with its YAML from share/omnicrawler/config. The pip-only quick start
-composes the same nodes in one process instead (`omnicrawler run`).
+One process per node, each with its YAML from share/omnicrawler/config, then the pipe-dependent
+parameters that `omnicrawler run` derives from the scenario (config/run.yaml: SEA setpoints
+scheduled for the pipe, module_sync's load share and incline, the roll alignment's pipe axis),
+so the launched stack is the one the pip-only bringup tests. On hardware the scenario names the
+pipe being climbed. In sim, start the joystick driver with ``use_sim_time:=true`` (teleop
+rejects Joy messages stamped far from its clock).
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.conditions import LaunchConfigurationEquals
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
-CONFIG = PathJoinSubstitution([FindPackageShare("omnicrawler"), "config"])
-BACKEND = LaunchConfiguration("backend")
-USE_SIM_TIME = PythonExpression(["'", BACKEND, "' == 'sim'"])
 
+def _nodes(context):
+    from crawler_control.run import RunOptions, plan_run
 
-def _config(name):
-    return PathJoinSubstitution([CONFIG, name])
-
-
-def _controller(executable, config):
-    return Node(
-        package="omnicrawler",
-        executable=executable,
-        name=executable,
-        parameters=[_config(config), {"use_sim_time": USE_SIM_TIME}],
-        output="screen",
+    backend, scenario, pad, sea = (
+        LaunchConfiguration(name).perform(context) for name in ("backend", "scenario", "pad", "sea")
     )
+    sim = backend == "sim"
+    plan = plan_run(RunOptions(scenario, backend="sim" if sim else "can", sea=sea))
+    config = PathJoinSubstitution([FindPackageShare("omnicrawler"), "config"])
+
+    def node(executable, *yamls, **overrides):
+        derived = {
+            k: list(v) if isinstance(v, tuple) else v
+            for k, v in plan.params.get(executable, {}).items()
+        }
+        return Node(
+            package="omnicrawler",
+            executable=executable,
+            name=executable,
+            parameters=[
+                *(PathJoinSubstitution([config, y]) for y in yamls),
+                {**derived, **overrides},
+            ],
+            output="screen",
+        )
+
+    clock = {"use_sim_time": sim}  # the sim bridge is the clock itself
+    nodes = [
+        node("sim_bridge", "sim_bridge.yaml", scenario=scenario, sea=sea)
+        if sim
+        else node("hw_bridge", "hw_bridge.yaml"),
+        node("teleop", "teleop.yaml", f"{pad}.yaml", **clock),
+        node("module_sync", "module_sync.yaml", **clock),
+        node("roll_alignment", "roll_alignment.yaml", **clock),
+    ]
+    if sea == "on":
+        nodes.append(node("sea_torque_controller", "sea_torque_controller.yaml", **clock))
+    return nodes
 
 
 def generate_launch_description():
@@ -41,38 +67,7 @@ def generate_launch_description():
             DeclareLaunchArgument(
                 "pad", default_value="teleop_xbox", description="pad profile YAML"
             ),
-            Node(
-                package="omnicrawler",
-                executable="sim_bridge",
-                name="sim_bridge",
-                parameters=[
-                    _config("sim_bridge.yaml"),
-                    {"scenario": LaunchConfiguration("scenario")},
-                ],
-                output="screen",
-                condition=LaunchConfigurationEquals("backend", "sim"),
-            ),
-            Node(
-                package="omnicrawler",
-                executable="hw_bridge",
-                name="hw_bridge",
-                parameters=[_config("hw_bridge.yaml")],
-                output="screen",
-                condition=LaunchConfigurationEquals("backend", "hardware"),
-            ),
-            Node(
-                package="omnicrawler",
-                executable="teleop",
-                name="teleop",
-                parameters=[
-                    _config("teleop.yaml"),
-                    PathJoinSubstitution([CONFIG, [LaunchConfiguration("pad"), ".yaml"]]),
-                    {"use_sim_time": USE_SIM_TIME},
-                ],
-                output="screen",
-            ),
-            _controller("module_sync", "module_sync.yaml"),
-            _controller("roll_alignment", "roll_alignment.yaml"),
-            _controller("sea_torque_controller", "sea_torque_controller.yaml"),
+            DeclareLaunchArgument("sea", default_value="on", choices=["on", "off"]),
+            OpaqueFunction(function=_nodes),
         ]
     )

@@ -88,17 +88,9 @@ def test_launch_file_names_real_executables_and_configs():
         n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)
     }
     calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
-    executables = {
-        kw.value.value
-        for call in calls
-        for kw in call.keywords
-        if kw.arg == "executable" and isinstance(kw.value, ast.Constant)
-    }
-    executables |= {
-        call.args[0].value
-        for call in calls
-        if getattr(call.func, "id", "") == "_controller" and isinstance(call.args[0], ast.Constant)
-    }
+    launched = [c for c in calls if getattr(c.func, "id", "") == "node"]
+    executables = {c.args[0].value for c in launched}
+    yamls = {a.value for c in launched for a in c.args[1:] if isinstance(a, ast.Constant)}
     scripts = set(_console_scripts())
     assert {
         "sim_bridge",
@@ -109,8 +101,25 @@ def test_launch_file_names_real_executables_and_configs():
         "sea_torque_controller",
     } <= executables
     assert executables <= scripts
-    for name in (s for s in strings if s.endswith(".yaml") and s != ".yaml"):
-        assert (ROOT / "config" / name).is_file(), name
+    assert yamls and all((ROOT / "config" / name).is_file() for name in yamls)
     for pad in ("teleop_xbox", "teleop_ps"):
         assert (ROOT / "config" / f"{pad}.yaml").is_file()
-    assert {"backend", "scenario", "pad"} <= strings
+    assert {"backend", "scenario", "pad", "sea"} <= strings
+
+
+def test_launch_plan_gives_every_launched_node_known_parameters():
+    # What the launch file passes on top of the YAMLs: the bringup's plan for the scenario.
+    from crawler_control.run import RunOptions, plan_run
+
+    nodes = {
+        "sim_bridge",
+        "hw_bridge",
+        "teleop",
+        "module_sync",
+        "roll_alignment",
+        "sea_torque_controller",
+    }
+    for backend in ("sim", "can"):
+        plan = plan_run(RunOptions("vertical_glossy", backend=backend, sea="on"))
+        assert set(plan.params) <= nodes
+        assert plan.params["sea_torque_controller"]

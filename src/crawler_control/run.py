@@ -693,17 +693,10 @@ def _make_bridge(opts: RunOptions, plan: RunPlan, module: Any, **node_kwargs: An
     """The bridge node; for simulated backends with the SimBackend set up as planned."""
     if opts.backend == "can":
         return module.make_node(**node_kwargs)
-    from crawler_sim_bridge.backend import SimBackend
+    from crawler_sim_bridge.node import make_backend
 
     def plant(params: dict[str, Any]) -> Any:
-        mu = params["mu"]
-        return SimBackend(
-            params["scenario"],
-            physics_hz=params["physics_hz"],
-            gui=params["gui"],
-            mu=None if mu < 0 else mu,
-            **plan.sim_kwargs,
-        )
+        return make_backend({**params, "backend": "sim"}, **plan.sim_kwargs)
 
     if opts.backend == "sim":
         from crawler_control.bridge_node import BridgeNode

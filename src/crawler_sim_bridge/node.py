@@ -43,13 +43,22 @@ BACKEND_SPECS: tuple[ParamSpec, ...] = (
         hi=5.0,
         read_only=True,
     ),
+    ParamSpec(
+        "sea",
+        "on",
+        "J2/J3 as SEAs ('on') or as the spring-only robot's passive springs ('off')",
+        read_only=True,
+        choices=("on", "off"),
+    ),
     ParamSpec("snapshot_dir", "", "directory for snapshot PNGs ('' = the current directory)"),
 )
 
 
-def make_backend(params: Mapping[str, Any]) -> Backend:
+def make_backend(params: Mapping[str, Any], **sim_kwargs: Any) -> Backend:
     """The pybullet backend (``params['backend']`` must be 'sim'), configured from the
-    parameters above.
+    parameters above. The robot's springs and SEA set-up (``sim_kwargs``: SimBackend ``joints``
+    / ``preload_from``) default to what ``omnicrawler run`` builds for the scenario
+    (config/run.yaml), so a launched robot is the same robot.
 
     Raises ValueError (unknown backend, bad scenario or value), ImportError (not installed).
     """
@@ -66,11 +75,17 @@ def make_backend(params: Mapping[str, Any]) -> Backend:
         rclpy.logging.get_logger(NODE_NAME).warning("gui:=true but no DISPLAY: running headless")
         gui = False
     mu = params["mu"]
+    if not sim_kwargs:
+        from crawler_control.run import RunOptions, plan_run
+
+        opts = RunOptions(params["scenario"], mu=None if mu < 0 else mu, sea=params["sea"])
+        sim_kwargs = plan_run(opts).sim_kwargs
     return cls(
         scenario=params["scenario"],
         physics_hz=params["physics_hz"],
         gui=gui,
         mu=None if mu < 0 else mu,
+        **sim_kwargs,
     )
 
 
