@@ -357,7 +357,8 @@ def measure(
 
 def tracking() -> dict[str, Any]:
     """SEA torque tracking through the bringup (lockstep, 1 kHz)."""
-    from crawler_control.run import RunOptions, execute, stdout_to_stderr
+    from crawler_control.run import RunOptions, execute
+    from crawler_control.stdio import stdout_to_stderr
 
     with stdout_to_stderr():
         r = execute(

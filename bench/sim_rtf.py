@@ -131,7 +131,7 @@ def lockstep(physics_hz: float) -> dict[str, Any]:
 
 
 def main() -> None:
-    from crawler_control.run import stdout_to_stderr
+    from crawler_control.stdio import stdout_to_stderr
 
     out: dict[str, Any] = {
         "python": platform.python_version(),

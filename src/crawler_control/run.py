@@ -19,22 +19,21 @@ choices), 130 interrupted by SIGINT (the summary of the part that ran is still p
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib
 import json
 import math
-import os
 import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
 
+from crawler_control.stdio import stdout_to_stderr
 from crawler_msgs_py.backend import BACKENDS
 from crawler_msgs_py.messages import ContactTruth, Diagnostic, Level, RobotState, roll_about_axis
 from crawler_msgs_py.names import MODULES, PASSIVE_JOINTS, SEA_JOINTS, Topics
@@ -1074,21 +1073,6 @@ def _human(report: dict[str, Any]) -> str:
         lines.append(f"  telemetry: {report['log']} ({sum(report['log_messages'].values())} msgs)")
     lines.append(f"  verdict: {report['verdict']}")
     return "\n".join(lines)
-
-
-@contextlib.contextmanager
-def stdout_to_stderr() -> Iterator[None]:
-    """Send file descriptor 1 to stderr meanwhile: pybullet's C code prints on stdout, and
-    ``--json`` promises exactly one JSON object there."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        os.dup2(2, 1)
-        yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 def handler(args: argparse.Namespace) -> int:

@@ -33,6 +33,7 @@ import pybullet
 
 from crawler_control import statics
 from crawler_control.config import RobotParams, load_yaml
+from crawler_control.stdio import stdout_to_stderr
 from crawler_msgs_py.backend import Backend, BackendSample
 from crawler_msgs_py.messages import (
     ContactTruth,
@@ -123,20 +124,6 @@ def _quaternion(rot: np.ndarray) -> list[float]:
         q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
     n = math.sqrt(sum(v * v for v in q))
     return [v / n for v in q]
-
-
-@contextlib.contextmanager
-def _stdout_to_stderr():
-    """Send what C code writes to file descriptor 1 to stderr meanwhile (stdout stays clean for
-    a CLI's JSON)."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        os.dup2(2, 1)
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 class SimBackend(Backend):
@@ -313,7 +300,7 @@ class SimBackend(Backend):
                 # pybullet would print "cannot connect to X server" and exit the process.
                 raise SimError("gui=True needs a display, and DISPLAY is not set")
             mode = pybullet.GUI if self._gui else pybullet.DIRECT
-            with _stdout_to_stderr():  # pybullet prints "argv[0]=" on stdout when connecting
+            with stdout_to_stderr():  # pybullet prints "argv[0]=" on stdout when connecting
                 client = bullet_client.BulletClient(connection_mode=mode)
         self._client = client
         self._cid = client._client
