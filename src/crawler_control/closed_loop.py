@@ -38,13 +38,23 @@ from crawler_msgs_py.names import PASSIVE_JOINTS, SEA_JOINTS
 
 _SEA = [PASSIVE_JOINTS.index(j) for j in SEA_JOINTS]
 
-#: The paper's headline made physically consistent (docs/control.md, "The headline"): the
-#: robot's four springs are the paper-model optimum for μ 0.7 with margin 1.1 (SimBackend
-#: ``preload_from``); with J2/J3 as SEAs they keep J1/J4 and the SEA torque controller is
-#: scheduled with the same (paper) model for μ 0.55, margin 1 (``scheduled_setpoints``); the
-#: drive feed-forward is shared by that case's statics normal forces (`statics_load_share`).
-HEADLINE_SPRINGS: tuple[str, float, float] = ("paper", 0.7, 1.1)
-HEADLINE_SEA_SCHEDULE: dict[str, Any] = {"mu": 0.55, "model": "paper", "margin": 1.0}
+#: The paper's headline made physically consistent (docs/control.md, "The headline"), from the
+#: same config/run.yaml as ``omnicrawler run`` and ``make demo``: the robot's four springs are
+#: the ``springs`` statics optimum (SimBackend ``preload_from``); with J2/J3 as SEAs they keep
+#: J1/J4 and the SEA torque controller is scheduled with ``sea_schedule`` for μ 0.55
+#: (``scheduled_setpoints``); the drive feed-forward is shared by that case's statics normal
+#: forces (`statics_load_share`).
+_RUN = load_yaml("run.yaml")["run"]
+HEADLINE_SPRINGS: tuple[str, float, float] = (
+    _RUN["springs"]["model"],
+    float(_RUN["springs"]["mu"]),
+    float(_RUN["springs"]["margin"]),
+)
+HEADLINE_SEA_SCHEDULE: dict[str, Any] = {
+    "mu": 0.55,
+    "model": _RUN["sea_schedule"]["model"],
+    "margin": float(_RUN["sea_schedule"]["margin"]),
+}
 #: Singular module at μ 0.7: SEAs scheduled for μ/2, so that modules 1 and 3 alone can carry
 #: the weight (module 2 is pressed by both links, N2 ≈ N1 + N3).
 SINGULAR_SEA_SCHEDULE: dict[str, Any] = {"mu": 0.35, "model": "paper", "margin": 1.0}
