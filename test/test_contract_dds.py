@@ -1,7 +1,6 @@
 """Two processes exchange every contract message type over DDS (wheels + rmw + contract)."""
 
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -13,6 +12,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool, Float64, String
 
+from conftest import interrupt
 from crawler_msgs_py import ALL_JOINTS, Topics, qos
 from crawler_msgs_py.messages import (
     BodyCommand,
@@ -100,12 +100,7 @@ def test_every_contract_message_crosses_processes(ros_context):
             executor.spin_once(timeout_sec=0.05)
             assert child.poll() is None, child.stdout.read().decode()
     finally:
-        child.send_signal(signal.SIGINT)
-        try:
-            out, _ = child.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            child.kill()
-            out, _ = child.communicate()
+        out, _ = interrupt(child, timeout_s=10)
         executor.shutdown()
         node.destroy_node()
     assert sorted(set(SAMPLES) - set(received)) == []

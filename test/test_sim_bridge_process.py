@@ -1,7 +1,6 @@
 """``sim_bridge`` as its own process: joint states and /clock arrive over DDS, SIGINT exits 0."""
 
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -9,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import interrupt
 from crawler_msgs_py.messages import RobotState, stamp_to_s
 from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS
@@ -47,12 +47,7 @@ def test_sim_bridge_process_publishes_and_exits_cleanly_on_sigint(ros_context):
             executor.spin_once(timeout_sec=0.05)
             assert child.poll() is None, child.stderr.read().decode()
     finally:
-        child.send_signal(signal.SIGINT)
-        try:
-            out, err = child.communicate(timeout=15)
-        except subprocess.TimeoutExpired:
-            child.kill()
-            out, err = child.communicate()
+        out, err = interrupt(child)
         executor.shutdown()
         node.destroy_node()
     assert len(got[Topics.JOINT_STATES]) >= 50 and len(got[Topics.CLOCK]) >= 50
