@@ -78,7 +78,9 @@ def make_backend(params: Mapping[str, Any], **sim_kwargs: Any) -> Backend:
     if not sim_kwargs:
         from crawler_control.run import RunOptions, plan_run
 
-        opts = RunOptions(params["scenario"], mu=None if mu < 0 else mu, sea=params["sea"])
+        # hw_bridge's emulated plant has no `sea` parameter: its SEA boards are SEAs.
+        sea = params.get("sea", "on")
+        opts = RunOptions(params["scenario"], mu=None if mu < 0 else mu, sea=sea)
         sim_kwargs = plan_run(opts).sim_kwargs
     return cls(
         scenario=params["scenario"],
