@@ -43,7 +43,7 @@ demo: $(STAMP)
 	  --plot out/sea_mu055.png --log out/bag_sea_mu055
 
 lint: $(STAMP)
-	$(BIN)/ruff check src test bench launch
+	$(BIN)/ruff check src test bench launch docs
 
 test: lint
 	$(BIN)/python -m pytest
