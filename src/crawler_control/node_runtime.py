@@ -31,6 +31,11 @@ def spin_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None) -
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # Ctrl-C can shut the context down while the executor is taking a message; rclpy then
+        # raises a RuntimeError from the take instead of ExternalShutdownException.
+        if rclpy.ok():
+            raise
     finally:
         getattr(node, "shutdown", lambda: None)()
         node.destroy_node()
