@@ -81,7 +81,8 @@ def load_yaml(name: str | Path) -> dict[str, Any]:
     return data
 
 
-def _lookup(data: dict[str, Any], dotted: str) -> Any:
+def lookup(data: dict[str, Any], dotted: str) -> Any:
+    """``data["a"]["b"]`` for ``dotted`` "a.b". Raises ValueError "missing key a.b"."""
     node: Any = data
     for key in dotted.split("."):
         if not isinstance(node, dict) or key not in node:
@@ -142,7 +143,7 @@ class RobotParams:
         """
 
         def get(key: str) -> Any:
-            return _lookup(data, "robot." + key)
+            return lookup(data, "robot." + key)
 
         range_m = tuple(float(v) for v in get("pipe_diameter_range_m"))
         free = tuple(float(v) for v in get("springs.free_angle_deg"))

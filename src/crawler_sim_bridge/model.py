@@ -12,17 +12,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from crawler_control.config import ROBOT_YAML, RobotParams, load_yaml
+from crawler_control.config import ROBOT_YAML, RobotParams, load_yaml, lookup
 from crawler_sim_bridge.actuators import GearmotorSpec, SeaSpec
 
 
 def _get(data: dict[str, Any], dotted: str) -> Any:
-    node: Any = data
-    for key in dotted.split("."):
-        if not isinstance(node, dict) or key not in node:
-            raise ValueError(f"{ROBOT_YAML}: missing key {dotted}")
-        node = node[key]
-    return node
+    try:
+        return lookup(data, dotted)
+    except ValueError as exc:
+        raise ValueError(f"{ROBOT_YAML}: {exc}") from None
 
 
 @dataclass(frozen=True)
