@@ -44,6 +44,7 @@ demo: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src test bench launch docs
+	$(BIN)/lint-imports
 
 test: lint
 	$(BIN)/python -m pytest

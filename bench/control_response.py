@@ -1,6 +1,6 @@
 """Closed-loop control figures of docs/control.md, measured in the pybullet simulation.
 
-The pure controllers run in lockstep with SimBackend (`crawler_control.closed_loop`, no ROS):
+The pure controllers run in lockstep with SimBackend (`crawler_bringup.closed_loop`, no ROS):
 
 * SEA torque steps and sine sweeps in the vertical pipe (1 kHz physics and control);
 * roll alignment 0° → 90° in the horizontal and the vertical pipe (240 Hz);
@@ -24,7 +24,7 @@ from dataclasses import asdict, replace
 
 import numpy as np
 
-from crawler_control.closed_loop import (
+from crawler_bringup.closed_loop import (
     HEADLINE_SEA_SCHEDULE,
     HEADLINE_SPRINGS,
     SINGULAR_SEA_SCHEDULE,
@@ -37,9 +37,9 @@ from crawler_control.closed_loop import (
     step_response,
     traction_loss,
 )
-from crawler_control.config import RobotParams
 from crawler_control.sea_control import scheduled_setpoints
-from crawler_sim_bridge.scenario import load_scenario
+from crawler_model.config import RobotParams
+from crawler_model.scenario import load_scenario
 
 PARAMS = RobotParams.from_yaml()
 D = 0.075

@@ -6,7 +6,7 @@ Prints ONE JSON object. For each executor kind (``single``: SingleThreadedExecut
 ``ros2 run`` spins; ``events``: rclpy.experimental.EventsExecutor, what ``omnicrawler run``
 uses), each placement and each rate (500 Hz, 1 kHz):
 
-- ``sea``: the real :class:`~crawler_control.bridge_node.BridgeNode`, free-running at real time,
+- ``sea``: the real :class:`~crawler_bridge.node.BridgeNode`, free-running at real time,
   over a state source without physics (joint_states stamped with the wall clock, so the SEA
   controller runs its full control law instead of the stale-data branch), and the real
   :class:`~crawler_control.sea_torque_controller_node.SeaTorqueControllerNode`. Latency = the
@@ -164,7 +164,7 @@ def _timed_bridge(context: Any, rate_hz: float) -> Any:
     """The real BridgeNode, free-running at real time, timing each state → SEA answer."""
     from rclpy.parameter import Parameter
 
-    from crawler_control.bridge_node import BridgeNode
+    from crawler_bridge.node import BridgeNode
     from crawler_msgs_py.names import Topics
 
     class TimedBridge(BridgeNode):
@@ -357,8 +357,9 @@ def measure(
 
 def tracking() -> dict[str, Any]:
     """SEA torque tracking through the bringup (lockstep, 1 kHz)."""
-    from crawler_control.run import RunOptions, execute
-    from crawler_control.stdio import stdout_to_stderr
+    from crawler_bringup.plan import RunOptions
+    from crawler_bringup.run import execute
+    from crawler_sim_bridge.stdio import stdout_to_stderr
 
     with stdout_to_stderr():
         r = execute(

@@ -18,8 +18,8 @@ from collections.abc import Callable
 import numpy as np
 import scipy
 
-from crawler_control.config import RobotParams
-from crawler_control.statics import PipeCase, solve, sweep
+from crawler_model.config import RobotParams
+from crawler_model.statics import PipeCase, solve, sweep
 
 
 def _median_ms(fn: Callable[[], object], repeats: int) -> float:

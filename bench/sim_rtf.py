@@ -7,7 +7,7 @@ The full robot in ``vertical_acrylic``, pinned to one core, at 1 kHz and 240 Hz 
 - ``raw``: the SimBackend loop write → advance(1 step) → read, no ROS;
 - ``bridge``: the sim bridge free-running as fast as possible (real_time_factor 0), one physics
   step per cycle, publishing every topic each cycle (/clock, joint_states, imu, both ground
-  truth topics; /diagnostics at 1 Hz), on the SingleThreadedExecutor (what ``sim_bridge`` spins)
+  truth topics; /diagnostics at 1 Hz), on the SingleThreadedExecutor (what ``bridge`` spins)
   and on the EventsExecutor (what ``omnicrawler run`` uses);
 - ``bridge_500hz``, ``bridge_250hz``: the same at 1 kHz physics publishing at 500 / 250 Hz
   (2 / 4 physics steps per cycle, one read per cycle: raw reads after every step);
@@ -82,7 +82,7 @@ def bridge(physics_hz: float, publish_hz: float, executor_kind: str) -> dict[str
     import rclpy
     from rclpy.parameter import Parameter
 
-    from crawler_sim_bridge import node as sim_node
+    from crawler_bridge.node import BridgeNode
 
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
@@ -93,7 +93,7 @@ def bridge(physics_hz: float, publish_hz: float, executor_kind: str) -> dict[str
         "real_time_factor": 0.0,
         "scenario": SCENARIO,
     }
-    node = sim_node.make_node(
+    node = BridgeNode(
         context=context,
         parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()],
         paused=True,
@@ -115,7 +115,8 @@ def bridge(physics_hz: float, publish_hz: float, executor_kind: str) -> dict[str
 
 
 def lockstep(physics_hz: float) -> dict[str, Any]:
-    from crawler_control.run import RunOptions, execute
+    from crawler_bringup.plan import RunOptions
+    from crawler_bringup.run import execute
 
     opts = RunOptions(
         SCENARIO, 0.1, WINDOW_S, "sim", "lockstep", 0.0, physics_hz, physics_hz, None, False
@@ -131,7 +132,7 @@ def lockstep(physics_hz: float) -> dict[str, Any]:
 
 
 def main() -> None:
-    from crawler_control.stdio import stdout_to_stderr
+    from crawler_sim_bridge.stdio import stdout_to_stderr
 
     out: dict[str, Any] = {
         "python": platform.python_version(),

@@ -15,8 +15,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import FancyArrowPatch, Rectangle
 
-from crawler_control import cli, statics
-from crawler_control.config import RobotParams
+from crawler_bringup import cli
+from crawler_model import statics
+from crawler_model.config import RobotParams
 
 IMG = Path(__file__).resolve().parent / "img"
 FORCE_SCALE_M_PER_N = 0.012  # arrow length per newton in the force panel

@@ -2,7 +2,10 @@
 
     ros2 launch omnicrawler crawler.launch.py backend:=sim scenario:=vertical_glossy
     ros2 launch omnicrawler crawler.launch.py backend:=sim scenario:=vertical_glossy sea:=off
-    ros2 launch omnicrawler crawler.launch.py backend:=hardware pad:=teleop_ps
+    ros2 launch omnicrawler crawler.launch.py backend:=can pad:=teleop_ps
+    ros2 launch omnicrawler crawler.launch.py backend:=can-emulated
+
+One ``bridge`` executable serves every backend; ``backend:=`` is passed to it as its parameter.
 
 One process per node, each with its YAML from share/omnicrawler/config, then the pipe-dependent
 parameters that `omnicrawler run` derives from the scenario (config/run.yaml: SEA setpoints
@@ -20,13 +23,13 @@ from launch_ros.substitutions import FindPackageShare
 
 
 def _nodes(context):
-    from crawler_control.run import RunOptions, plan_run
+    from crawler_bringup.plan import RunOptions, plan_run
 
     backend, scenario, pad, sea = (
         LaunchConfiguration(name).perform(context) for name in ("backend", "scenario", "pad", "sea")
     )
-    sim = backend == "sim"
-    plan = plan_run(RunOptions(scenario, backend="sim" if sim else "can", sea=sea))
+    sim = backend != "can"
+    plan = plan_run(RunOptions(scenario, backend=backend, sea=sea))
     config = PathJoinSubstitution([FindPackageShare("omnicrawler"), "config"])
 
     def node(executable, *yamls, **overrides):
@@ -47,9 +50,9 @@ def _nodes(context):
 
     clock = {"use_sim_time": sim}  # the sim bridge is the clock itself
     nodes = [
-        node("sim_bridge", "sim_bridge.yaml", scenario=scenario, sea=sea)
+        node("bridge", "bridge.yaml", backend=backend, scenario=scenario, sea=sea)
         if sim
-        else node("hw_bridge", "hw_bridge.yaml"),
+        else node("bridge", "bridge.yaml", "bridge_can.yaml", backend=backend),
         node("teleop", "teleop.yaml", f"{pad}.yaml", **clock),
         node("module_sync", "module_sync.yaml", **clock),
         node("roll_alignment", "roll_alignment.yaml", **clock),
@@ -62,7 +65,9 @@ def _nodes(context):
 def generate_launch_description():
     return LaunchDescription(
         [
-            DeclareLaunchArgument("backend", default_value="sim", choices=["sim", "hardware"]),
+            DeclareLaunchArgument(
+                "backend", default_value="sim", choices=["sim", "can", "can-emulated"]
+            ),
             DeclareLaunchArgument("scenario", default_value="vertical_acrylic"),
             DeclareLaunchArgument(
                 "pad", default_value="teleop_xbox", description="pad profile YAML"

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from crawler_control.bridge_logic import (
+from crawler_bridge.logic import (
     CommandGate,
     Decision,
     Lockstep,

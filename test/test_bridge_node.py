@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
-from crawler_control.bridge_node import BridgeNode
+from crawler_bridge.node import BridgeNode
 from crawler_msgs_py.messages import (
     ContactTruth,
     Diagnostic,
@@ -26,6 +26,7 @@ from crawler_msgs_py.messages import (
 from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS, SEA_MOTORS, Topics
 from crawler_msgs_py.topics import TOPICS
 from crawler_sim_bridge.backend import SimBackend
+from fake_backend import FakeBackend
 
 pytestmark = pytest.mark.ros
 
@@ -351,41 +352,55 @@ def test_runtime_parameters_are_validated(rig):
     assert bridge.params["command_timeout_s"] == 0.5
 
 
-def _sim_bridge_specs():
-    from crawler_control.bridge_node import BRIDGE_SPECS
-    from crawler_sim_bridge.node import BACKEND_SPECS
+def _bridge_specs():
+    from crawler_bridge.node import BACKEND_SPEC, BRIDGE_SPECS
+    from crawler_hw_bridge.backend import can_specs
+    from crawler_sim_bridge.plugin import SIM_SPECS
 
-    return (*BRIDGE_SPECS, *BACKEND_SPECS)
+    return (BACKEND_SPEC, *BRIDGE_SPECS, *SIM_SPECS, *can_specs())
 
 
 def test_yaml_holds_every_parameter_at_its_default():
-    from crawler_control.config import load_yaml
+    from crawler_model.config import load_yaml
 
-    values = load_yaml("sim_bridge.yaml")["sim_bridge"]["ros__parameters"]
-    assert values == {s.name: s.default for s in _sim_bridge_specs()}
+    values = load_yaml("bridge.yaml")["bridge"]["ros__parameters"]
+    assert values == {s.name: s.default for s in _bridge_specs()}
 
 
 def test_interfaces_doc_lists_every_parameter():
     doc = (Path(__file__).parents[1] / "docs" / "interfaces.md").read_text()
-    section = doc.split("## Node: sim_bridge\n", 1)[1].split("\n## ", 1)[0]
-    assert [s.name for s in _sim_bridge_specs() if f"| `{s.name}` |" not in section] == []
+    section = doc.split("## Node: bridge\n", 1)[1].split("\n## ", 1)[0]
+    assert [s.name for s in _bridge_specs() if f"`{s.name}`" not in section] == []
 
 
-def test_sim_bridge_node_starts_from_its_yaml_and_rejects_other_backends(ros_context):
-    from crawler_control.config import config_dir
-    from crawler_sim_bridge.node import make_node
+def test_the_backend_parameter_picks_the_registered_backend(ros_context):
+    from crawler_model.config import config_dir
+    from crawler_sim_bridge.backend import SimBackend
 
-    yaml_args = ["--ros-args", "--params-file", str(config_dir() / "sim_bridge.yaml")]
-    node = make_node(context=ros_context, cli_args=[*yaml_args, "-p", "scenario:=horizontal"])
+    yaml_args = ["--ros-args", "--params-file", str(config_dir() / "bridge.yaml")]
+    node = BridgeNode(context=ros_context, cli_args=[*yaml_args, "-p", "scenario:=horizontal"])
     try:
+        assert isinstance(node.backend, SimBackend)
         assert node.params["scenario"] == "horizontal" and node.params["mode"] == "free_run"
         assert node.backend.scenario.name == "horizontal"
+        assert not node.has_parameter("interface")  # only the chosen backend's parameters
         assert not node.set_parameters([Parameter("backend", value="can")])[0].successful
     finally:
         node.shutdown()
         node.destroy_node()
-    with pytest.raises(ValueError, match="hw_bridge"):
-        make_node(context=ros_context, cli_args=[*yaml_args, "-p", "backend:=can-emulated"])
+    with pytest.raises(ValueError, match="gazebo"):
+        BridgeNode(context=ros_context, cli_args=[*yaml_args, "-p", "backend:=gazebo"])
+
+
+def test_a_backend_that_fails_to_start_is_stopped(ros_context):
+    class Broken(FakeBackend):
+        def start(self):
+            raise OSError("no bus")
+
+    backend = Broken()
+    with pytest.raises(OSError, match="no bus"):
+        BridgeNode(backend, context=ros_context)
+    assert backend.stopped
 
 
 def test_snapshot_service_renders_a_png(ros_context, tmp_path):
@@ -393,9 +408,8 @@ def test_snapshot_service_renders_a_png(ros_context, tmp_path):
     from std_srvs.srv import Trigger
 
     from crawler_msgs_py.names import Services
-    from crawler_sim_bridge.node import make_node
 
-    node = make_node(
+    node = BridgeNode(
         context=ros_context,
         parameter_overrides=[Parameter("snapshot_dir", value=str(tmp_path))],
         paused=True,

@@ -11,10 +11,13 @@ import pytest
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from crawler_control.config import RobotParams, load_yaml
-from crawler_control.run import RunOptions, execute, plan_run, spring_joints
+from crawler_bringup.plan import RunOptions, plan_run
+from crawler_bringup.run import execute
 from crawler_control.sea_control import scheduled_setpoints
-from crawler_control.statics import windup_deg
+from crawler_model.config import RobotParams, load_yaml
+from crawler_model.design import plant_joints, spring_joints
+from crawler_model.scenario import load_scenario
+from crawler_model.statics import windup_deg
 from crawler_msgs_py.names import ALL_JOINTS, PASSIVE_JOINTS, Topics
 
 RATE = {"physics_hz": 240.0, "rate_hz": 240.0}
@@ -35,8 +38,10 @@ def test_plan_for_the_headline_pipe():
     assert sea["schedule.incline_deg"] == pytest.approx(90.0)
     assert on.params["roll_alignment"]["pipe_axis"] == pytest.approx([0.0, 0.0, 1.0])
     assert off.sea_model is None and "sea_torque_controller" not in off.params
-    assert {off.sim_kwargs["joints"][j]["mode"] for j in ("j2", "j3")} == {"spring"}
-    assert "mode" not in on.sim_kwargs["joints"]["j2"]
+    scenario = load_scenario("vertical_glossy")
+    sea_off = plant_joints(PARAMS, RUN, scenario, "off")
+    assert {sea_off[j]["mode"] for j in ("j2", "j3")} == {"spring"}
+    assert "mode" not in plant_joints(PARAMS, RUN, scenario, "on")["j2"]
     # module_sync shares the load by the clamping case's normal forces (m2 carries most)
     assert np.argmax(on.load_share) == 1 and on.params["module_sync"]["load.share"] == list(
         on.load_share

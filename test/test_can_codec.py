@@ -6,7 +6,6 @@ from pathlib import Path
 
 import pytest
 
-from crawler_control.config import load_yaml
 from crawler_hw_bridge.codec import (
     HOST,
     BoardState,
@@ -21,6 +20,7 @@ from crawler_hw_bridge.codec import (
 )
 from crawler_hw_bridge.errors import CanInitError
 from crawler_hw_bridge.wiring import BOARDS, WIRING, torque_constants
+from crawler_model.config import load_yaml
 
 CODEC = Codec.from_file()
 MESSAGES = sorted(CODEC.db.messages, key=lambda m: m.frame_id)
@@ -269,8 +269,8 @@ def test_invalid_node_ids_are_rejected(node_ids, match):
         Codec.from_file(node_ids=node_ids)
 
 
-def test_default_node_ids_of_hw_bridge_yaml_match_the_dbc():
-    yaml_ids = load_yaml("hw_bridge.yaml")["hw_bridge"]["ros__parameters"]["node_ids"]
+def test_default_node_ids_of_bridge_yaml_match_the_dbc():
+    yaml_ids = load_yaml("bridge.yaml")["bridge"]["ros__parameters"]["node_ids"]
     assert dict(zip(BOARDS, yaml_ids, strict=True)) == CODEC.node_ids
 
 

@@ -1,4 +1,4 @@
-"""The hw_bridge node: parameters, e-stop topic and enable service reach the boards, SIGINT sends
+"""The bridge node on the CAN backends: parameters, e-stop topic and enable service reach the boards, SIGINT sends
 the e-stop frame, a CAN error at start is one line and exit code 1."""
 
 import os
@@ -11,21 +11,21 @@ from pathlib import Path
 import can
 import pytest
 
-from crawler_control.config import load_yaml
 from crawler_hw_bridge.backend import CanConfig, can_specs
 from crawler_hw_bridge.canlog import replay
 from crawler_hw_bridge.codec import BoardState
+from crawler_model.config import load_yaml
 
 ROOT = Path(__file__).parents[1]
-HW_BRIDGE = [sys.executable, "-m", "crawler_hw_bridge.node"]
+BRIDGE = [sys.executable, "-m", "crawler_bridge.main"]
 
 
 def test_every_can_parameter_is_in_the_yaml_the_spec_table_and_the_docs():
-    yaml_params = load_yaml("hw_bridge.yaml")["hw_bridge"]["ros__parameters"]
+    yaml_params = load_yaml("bridge.yaml")["bridge"]["ros__parameters"]
     specs = {s.name: s for s in can_specs()}
     assert set(specs) == set(CanConfig.__dataclass_fields__)
     docs = (ROOT / "docs" / "interfaces.md").read_text()
-    section = docs[docs.index("## Node: hw_bridge") :]
+    section = docs[docs.index("### Backends `can` and `can-emulated`") :]
     for name, spec in specs.items():
         assert spec.default == yaml_params[name] and spec.description and spec.read_only
         assert f"`{name}`" in section, name
@@ -54,11 +54,11 @@ def test_e_stop_topic_and_enable_service_reach_the_boards(ros_context):
     from std_msgs.msg import Bool
     from std_srvs.srv import SetBool
 
-    from crawler_hw_bridge.node import make_node
+    from crawler_bridge.node import BridgeNode
     from crawler_msgs_py.names import Services, Topics
     from crawler_msgs_py.topics import TOPICS
 
-    node = make_node(
+    node = BridgeNode(
         context=ros_context,
         parameter_overrides=[
             Parameter("backend", value="can-emulated"),
@@ -124,7 +124,7 @@ def test_sigint_sends_the_e_stop_frame_and_exits_cleanly(tmp_path):
     log = tmp_path / "bus.asc"
     proc = subprocess.Popen(
         [
-            *HW_BRIDGE,
+            *BRIDGE,
             "--ros-args",
             "-p",
             "backend:=can-emulated",
@@ -163,7 +163,7 @@ def test_sigint_sends_the_e_stop_frame_and_exits_cleanly(tmp_path):
 @pytest.mark.multiprocess
 def test_a_can_error_at_start_is_one_line_and_exit_code_1():
     result = subprocess.run(
-        [*HW_BRIDGE, "--ros-args", "-p", "interface:=no-such-interface"],
+        [*BRIDGE, "--ros-args", "-p", "backend:=can", "-p", "interface:=no-such-interface"],
         env=_env(),
         capture_output=True,
         text=True,

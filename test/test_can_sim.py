@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from crawler_can_emulated.backend import EmulatedCanBackend
 from crawler_hw_bridge.codec import BoardState
-from crawler_hw_bridge.emulated import EmulatedCanBackend
 from crawler_hw_bridge.wiring import WIRING, torque_constants
 from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaCommand
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, MODULE_ACTUATORS
@@ -47,7 +47,7 @@ def _climb(backend, plant) -> tuple[float, list]:
 def test_emulated_can_climbs_like_the_sim(scenario):
     sim = SimBackend(scenario)
     sim_climb, sim_problems = _climb(sim, sim)
-    emulated = EmulatedCanBackend(scenario=scenario)
+    emulated = EmulatedCanBackend(SimBackend(scenario=scenario))
     can_climb, can_problems = _climb(emulated, emulated.plant)
     assert sim_climb > 0.2  # it really climbs (0.1 m/s for 3 s)
     assert can_climb == pytest.approx(sim_climb, rel=0.05)
@@ -98,7 +98,7 @@ def test_omnicrawler_run_over_can_reaches_the_sim_outcome():
 
 
 def test_every_joint_and_the_imu_arrive_over_can_as_the_plant_measures_them():
-    emulated = EmulatedCanBackend(scenario="vertical_acrylic")
+    emulated = EmulatedCanBackend(SimBackend(scenario="vertical_acrylic"))
     emulated.start()  # boards enabled on the bench: feedback of the plant at t = 0 has arrived
     try:
         over_can, truth = emulated.read(), emulated.plant.read()

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from crawler_control import cli
+from crawler_bringup import cli
 
 KEYS = {
     "model",

@@ -1,6 +1,6 @@
 """Control acceptance in closed loop: the pure controllers against the pybullet SimBackend.
 
-No ROS: `crawler_control.closed_loop` steps module_sync, roll_alignment and the SEA torque
+No ROS: `crawler_bringup.closed_loop` steps module_sync, roll_alignment and the SEA torque
 controller in lockstep with the backend (read → update → write → advance), deterministic.
 Physics (= control) rates: SEA step and bandwidth 1 kHz (the torque loop's own rate); traction
 loss 500 Hz; roll alignment, the headline, bend and T-junction 240 Hz (measured: the same
@@ -14,7 +14,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from crawler_control.closed_loop import (
+from crawler_bringup.closed_loop import (
     HEADLINE_SEA_SCHEDULE,
     HEADLINE_SPRINGS,
     SINGULAR_SEA_SCHEDULE,
@@ -26,9 +26,9 @@ from crawler_control.closed_loop import (
     step_response,
     traction_loss,
 )
-from crawler_control.config import RobotParams
 from crawler_control.sea_control import scheduled_setpoints
-from crawler_sim_bridge.scenario import load_scenario
+from crawler_model.config import RobotParams
+from crawler_model.scenario import load_scenario
 
 PARAMS = RobotParams.from_yaml()
 D = 0.075

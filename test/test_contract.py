@@ -17,7 +17,7 @@ from crawler_msgs_py import (
     SEA_MOTORS,
     MalformedMessageError,
 )
-from crawler_msgs_py.backend import BACKENDS, Backend, load_backend
+from crawler_msgs_py.backend import BACKENDS, Backend
 from crawler_msgs_py.messages import (
     BodyCommand,
     ContactTruth,
@@ -204,11 +204,7 @@ def test_roll_about_axis(axis, angle_deg):
 
 
 def test_backend_registry():
-    assert set(BACKENDS) == {"sim", "can", "can-emulated"}
-    with pytest.raises(
-        ValueError, match=r"unknown backend 'gazebo'; valid: \['can', 'can-emulated', 'sim'\]"
-    ):
-        load_backend("gazebo")
+    assert BACKENDS == ("sim", "can", "can-emulated")
     with pytest.raises(TypeError):
         Backend()  # abstract
 

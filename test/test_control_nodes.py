@@ -20,11 +20,11 @@ from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger
 
-from crawler_control.config import config_dir, load_yaml
 from crawler_control.module_sync_node import MODULE_SYNC_SPECS, ModuleSyncNode
 from crawler_control.roll_alignment_node import ROLL_ALIGNMENT_SPECS, RollAlignmentNode
 from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode, sea_specs
 from crawler_control.teleop_node import TELEOP_SPECS, TeleopNode
+from crawler_model.config import config_dir, load_yaml
 from crawler_msgs_py import qos
 from crawler_msgs_py.messages import (
     BodyCommand,

@@ -93,8 +93,7 @@ def test_launch_file_names_real_executables_and_configs():
     yamls = {a.value for c in launched for a in c.args[1:] if isinstance(a, ast.Constant)}
     scripts = set(_console_scripts())
     assert {
-        "sim_bridge",
-        "hw_bridge",
+        "bridge",
         "teleop",
         "module_sync",
         "roll_alignment",
@@ -109,11 +108,10 @@ def test_launch_file_names_real_executables_and_configs():
 
 def test_launch_plan_gives_every_launched_node_known_parameters():
     # What the launch file passes on top of the YAMLs: the bringup's plan for the scenario.
-    from crawler_control.run import RunOptions, plan_run
+    from crawler_bringup.plan import RunOptions, plan_run
 
     nodes = {
-        "sim_bridge",
-        "hw_bridge",
+        "bridge",
         "teleop",
         "module_sync",
         "roll_alignment",

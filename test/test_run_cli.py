@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from crawler_control.cli import main
-from crawler_control.run import ClimbMonitor, TorqueTracking, verdict
+from crawler_bringup.cli import main
+from crawler_bringup.monitor import ClimbMonitor, TorqueTracking, verdict
 from crawler_msgs_py.messages import ContactTruth, Diagnostic, Level
 
 ROOT = Path(__file__).parents[1]
@@ -120,7 +120,7 @@ def test_warnings_and_errors_from_diagnostics_become_faults_once():
         (["--scenario", "no_such_pipe"], "valid: bend_90, diameter_step"),
         (["--duration", "-1"], "--duration: must be a finite number >= 0"),
         (["--speed", "nan"], "--speed: must be finite"),
-        (["--backend", "gazebo"], "choose from 'can', 'can-emulated', 'sim'"),
+        (["--backend", "gazebo"], "choose from 'sim', 'can', 'can-emulated'"),
         (["--scenario", "missing/file.yaml"], "unknown scenario"),
         (["--sea", "maybe"], "choose from 'on', 'off'"),
         (["--joy-script", "no/such/script.yaml"], "cannot read joy script"),
@@ -198,7 +198,8 @@ def test_run_sigint_ends_early_with_a_summary_and_exit_130_and_a_closed_bag(tmp_
 
 @pytest.mark.ros
 def test_lockstep_runs_are_deterministic():
-    from crawler_control.run import RunOptions, execute
+    from crawler_bringup.plan import RunOptions
+    from crawler_bringup.run import execute
 
     opts = RunOptions("vertical_acrylic", 0.1, 0.3)
     first, second = execute(opts), execute(opts)
@@ -225,7 +226,8 @@ def test_ground_truth_is_dated_by_its_cycles_state_whichever_arrives_first():
 
 @pytest.mark.ros
 def test_zero_duration_runs_nothing_and_returns():
-    from crawler_control.run import RunOptions, execute
+    from crawler_bringup.plan import RunOptions
+    from crawler_bringup.run import execute
 
     opts = RunOptions("horizontal", 0.1, 0.0)
     result = execute(opts)

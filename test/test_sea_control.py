@@ -11,7 +11,6 @@ import math
 import numpy as np
 import pytest
 
-from crawler_control.config import RobotParams, load_yaml
 from crawler_control.sea_control import (
     SeaAxis,
     SeaConfig,
@@ -20,7 +19,8 @@ from crawler_control.sea_control import (
     SeaTorqueController,
     scheduled_setpoints,
 )
-from crawler_control.statics import PipeCase, solve
+from crawler_model.config import RobotParams, load_yaml
+from crawler_model.statics import PipeCase, solve
 from crawler_msgs_py.messages import RobotState, SeaCommand, SeaSetpoint
 from crawler_msgs_py.names import ALL_JOINTS
 

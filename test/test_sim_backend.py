@@ -13,7 +13,9 @@ import pybullet
 import pytest
 from pybullet_utils import bullet_client
 
-from crawler_msgs_py.backend import BackendSample, load_backend
+from crawler_bridge.registry import load_plugin
+from crawler_bringup.sim_report import crawl_command, record
+from crawler_msgs_py.backend import BackendSample
 from crawler_msgs_py.messages import (
     Level,
     ModuleCommand,
@@ -23,7 +25,6 @@ from crawler_msgs_py.messages import (
 )
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, PASSIVE_JOINTS
 from crawler_sim_bridge.backend import SimBackend, SimError
-from crawler_sim_bridge.report import crawl_command, record
 from crawler_sim_bridge.urdf import repo_urdf_path
 
 
@@ -36,7 +37,8 @@ def sim():
 
 
 def test_registered_as_the_sim_backend() -> None:
-    assert load_backend("sim") is SimBackend
+    plugin = load_plugin("sim")
+    assert plugin.make.__module__ == "crawler_sim_bridge.plugin"
     assert SimBackend.simulated
 
 

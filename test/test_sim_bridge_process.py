@@ -1,4 +1,4 @@
-"""``sim_bridge`` as its own process: joint states and /clock arrive over DDS, SIGINT exits 0."""
+"""``bridge`` (backend sim) as its own process: joint states and /clock arrive over DDS, SIGINT exits 0."""
 
 import os
 import subprocess
@@ -16,11 +16,11 @@ from crawler_msgs_py.topics import TOPICS
 pytestmark = [pytest.mark.ros, pytest.mark.multiprocess]
 
 
-def _sim_bridge_command() -> list[str]:
-    script = Path(sys.executable).with_name("sim_bridge")
+def _bridge_command() -> list[str]:
+    script = Path(sys.executable).with_name("bridge")
     if script.exists():
         return [str(script)]
-    return [sys.executable, "-m", "crawler_sim_bridge.node"]
+    return [sys.executable, "-m", "crawler_bridge.main"]
 
 
 def test_sim_bridge_process_publishes_and_exits_cleanly_on_sigint(ros_context):
@@ -29,7 +29,7 @@ def test_sim_bridge_process_publishes_and_exits_cleanly_on_sigint(ros_context):
 
     env = dict(os.environ)  # conftest: loopback discovery and this run's ROS_DOMAIN_ID
     child = subprocess.Popen(
-        [*_sim_bridge_command(), "--ros-args", "-p", "real_time_factor:=2.0"],
+        [*_bridge_command(), "--ros-args", "-p", "real_time_factor:=2.0"],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

@@ -1,6 +1,6 @@
 """Acceptance tests of the physics (issue 3): every assertion is a physical outcome.
 
-Drives are commanded through `crawler_sim_bridge.report.crawl_command` (sprocket v/r, the
+Drives are commanded through `crawler_bringup.sim_report.crawl_command` (sprocket v/r, the
 weight feed-forward shared by normal force, SEAs holding). Rates: 1 kHz for hold, slip, climb
 and roll; 240 Hz for the second climb rate and the scenario runs.
 """
@@ -12,11 +12,11 @@ import math
 import numpy as np
 import pytest
 
-from crawler_control import statics
-from crawler_control.config import RobotParams
+from crawler_bringup.sim_report import record, statics_check
+from crawler_model import statics
+from crawler_model.config import RobotParams
+from crawler_model.scenario import load_scenario
 from crawler_sim_bridge.backend import SimBackend
-from crawler_sim_bridge.report import record, statics_check
-from crawler_sim_bridge.scenario import load_scenario
 
 SPRING_J2_J3 = {"j2": {"mode": "spring"}, "j3": {"mode": "spring"}}
 

@@ -10,10 +10,10 @@ import pybullet
 import pytest
 from pybullet_utils import bullet_client
 
-from crawler_control.config import RobotParams
+from crawler_model.config import RobotParams
+from crawler_model.pipes import PipePath, build_pipe, plan_world, ring_pieces
+from crawler_model.scenario import ScenarioError, load_scenario, scenario_names
 from crawler_sim_bridge.model import SimModel
-from crawler_sim_bridge.pipes import PipePath, build_pipe, plan_world, ring_pieces
-from crawler_sim_bridge.scenario import ScenarioError, load_scenario, scenario_names
 from crawler_sim_bridge.urdf import repo_urdf_path, urdf_text
 
 SCENARIOS = (

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from scipy.linalg import null_space
 
-from crawler_control import statics
-from crawler_control.config import RobotParams, config_dir, load_yaml
-from crawler_control.statics import GeometryError, PipeCase
+from crawler_model import statics
+from crawler_model.config import RobotParams, config_dir, load_yaml
+from crawler_model.statics import GeometryError, PipeCase
 
 PAPER_TORQUES = (0.2359, 0.3683, 0.2760, 0.1310)
 PAPER_STIFFNESS = (0.0096, 0.0056, 0.0042, 0.0053)

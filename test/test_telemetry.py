@@ -7,7 +7,7 @@ import pytest
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from crawler_control.telemetry import TelemetryLog, record_topics, ros_type_name
+from crawler_bringup.telemetry import TelemetryLog, record_topics, ros_type_name
 from crawler_msgs_py import ALL_JOINTS, Topics
 from crawler_msgs_py.messages import RobotState, SeaSetpoint
 

@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from crawler_control.joy_script import JoyScript, JoyScriptError
-from crawler_control.run import RunOptions, execute
+from crawler_bringup.joy_script import JoyScript, JoyScriptError
+from crawler_bringup.plan import RunOptions
+from crawler_bringup.run import execute
 from crawler_hw_bridge.canlog import replay
 
 ROOT = Path(__file__).parents[1]
@@ -60,7 +61,7 @@ def test_bad_joy_scripts_are_refused_with_the_field(steps, needle):
 
 
 def test_joy_script_binds_roles_to_the_pad_and_plays_at_its_rate():
-    from crawler_control.joy_script import JoyPlayer, load_joy_script
+    from crawler_bringup.joy_script import JoyPlayer, load_joy_script
     from crawler_control.teleop import TeleopConfig
 
     pad = TeleopConfig(enable_button=4, enable_turbo_button=5, axis_linear_x=1, e_stop_button=1)

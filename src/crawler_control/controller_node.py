@@ -18,7 +18,8 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from crawler_control.params import ParamSpec, declare
+from crawler_control.params import declare
+from crawler_model.params import ParamSpec
 from crawler_msgs_py.messages import Diagnostic, Level, diagnostic_array
 from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS

@@ -13,11 +13,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from crawler_control.config import ROBOT_YAML, RobotParams, load_yaml
 from crawler_control.controller_node import ControllerNode
 from crawler_control.module_sync import ModuleSync, ModuleSyncConfig, SlipConfig, SyncGains
 from crawler_control.node_runtime import spin_node
-from crawler_control.params import ParamSpec
+from crawler_model.config import ROBOT_YAML, RobotParams, load_yaml
+from crawler_model.params import ParamSpec
 from crawler_msgs_py.errors import MalformedMessageError
 from crawler_msgs_py.messages import BodyCommand, Diagnostic, Level, ModuleCommand, RobotState
 from crawler_msgs_py.names import Topics

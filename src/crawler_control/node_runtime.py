@@ -6,17 +6,18 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
 
 def spin_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None) -> int:
     """rclpy.init, build the node, spin until SIGINT/shutdown, then tear down. Returns 0.
 
     A node may define ``shutdown()`` to put its actuators in the safe state; it runs before the
     node is destroyed, also on Ctrl-C. A ValueError while building the node (bad parameters) is
-    printed as one line and gives exit code 2; Ctrl-C while building it exits quietly with 0.
+    printed as one line and gives exit code 2; any other error while building it (a backend
+    that cannot start) one line and exit code 1; Ctrl-C while building it exits quietly with 0.
     """
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
     rclpy.init(args=list(argv) if argv is not None else sys.argv)
     try:
         node = make_node()
@@ -27,6 +28,12 @@ def spin_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None) -
     except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C while starting up
         rclpy.try_shutdown()
         return 0
+    except Exception as exc:
+        if not rclpy.ok():  # Ctrl-C shut the context down under the constructor
+            return 0
+        print(f"error: {exc or type(exc).__name__}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 1
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,77 +1,30 @@
 """Declared, described, range-checked ROS parameters from one table per node.
 
-A node lists its parameters as :class:`ParamSpec` rows; :func:`declare` declares each with a
-ParameterDescriptor (description with unit, range, read_only) and installs one set-parameters
-callback that rejects out-of-range, wrong-type, read-only and choice-violating values before
-the node sees them. :func:`check` is pure and unit-tested without rclpy.
+A node lists its parameters as `crawler_model.params.ParamSpec` rows; :func:`declare` declares
+each with a ParameterDescriptor (description with unit, range, read_only) and installs one
+set-parameters callback that rejects out-of-range, wrong-type, read-only and choice-violating
+values before the node sees them.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 from typing import Any
 
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
-@dataclass(frozen=True)
-class ParamSpec:
-    """One parameter: name, default, description (say the unit), bounds and flags.
+from crawler_model.params import ParamSpec, check_all
 
-    ``lo``/``hi`` bound numbers (inclusive); ``choices`` restricts strings; ``read_only`` refuses
-    runtime changes (the value can still be given at start-up).
-    """
-
-    name: str
-    default: Any
-    description: str
-    lo: float | None = None
-    hi: float | None = None
-    read_only: bool = False
-    choices: tuple[str, ...] | None = None
-
-    def check(self, value: Any) -> str | None:
-        """None if ``value`` is acceptable, else the reason (one line)."""
-        kind = type(self.default)
-        if kind is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if kind is list or kind is tuple:
-            if not isinstance(value, list | tuple):
-                return f"{self.name}: expected a list, got {type(value).__name__}"
-            items = value
-        elif not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
-            return f"{self.name}: expected {kind.__name__}, got {type(value).__name__}"
-        else:
-            items = [value]
-        for item in items:
-            if isinstance(item, float) and not math.isfinite(item):
-                return f"{self.name}: {item} is not finite"
-            if isinstance(item, int | float) and not isinstance(item, bool):
-                if self.lo is not None and item < self.lo:
-                    return f"{self.name}: {item} is below the minimum {self.lo}"
-                if self.hi is not None and item > self.hi:
-                    return f"{self.name}: {item} is above the maximum {self.hi}"
-            if self.choices is not None and item not in self.choices:
-                return f"{self.name}: {item!r} is not one of {list(self.choices)}"
-        return None
-
-
-def check_all(specs: Iterable[ParamSpec], values: dict[str, Any]) -> list[str]:
-    """Reasons why ``values`` (name -> value) are not acceptable; unknown names are reasons too."""
-    table = {s.name: s for s in specs}
-    errors = []
-    for name, value in values.items():
-        spec = table.get(name)
-        if spec is None:
-            errors.append(f"{name}: not a parameter of this node")
-        elif (reason := spec.check(value)) is not None:
-            errors.append(reason)
-    return errors
+__all__ = ["ParamSpec", "check_all", "declare"]
 
 
 def _descriptor(spec: ParamSpec):
-    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-
     desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
     if spec.choices:
         desc.additional_constraints = f"one of {list(spec.choices)}"
@@ -101,9 +54,6 @@ def declare(
     with a bad configuration). Runtime changes are validated as a batch; ``on_change`` receives
     the accepted name -> value dict after validation.
     """
-    from rcl_interfaces.msg import SetParametersResult
-    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-
     values = {}
     for spec in specs:
         try:

@@ -17,8 +17,8 @@ from std_srvs.srv import Trigger
 
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
-from crawler_control.params import ParamSpec
 from crawler_control.roll_alignment import Phase, RollAlignment, RollAlignmentConfig, RollOutput
+from crawler_model.params import ParamSpec
 from crawler_msgs_py.errors import MalformedMessageError
 from crawler_msgs_py.messages import Diagnostic, ImuState, Level
 from crawler_msgs_py.names import Services, Topics

@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from crawler_control.config import RobotParams
-from crawler_control.statics import PipeCase, solve
+from crawler_model.config import RobotParams
+from crawler_model.statics import PipeCase, solve
 from crawler_msgs_py.messages import RobotState, SeaCommand, SeaSetpoint
 from crawler_msgs_py.names import ALL_JOINTS, SEA_JOINTS, SEA_MOTORS
 

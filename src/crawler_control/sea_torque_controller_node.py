@@ -17,10 +17,8 @@ from typing import Any
 
 from std_srvs.srv import Trigger
 
-from crawler_control.config import ROBOT_YAML, RobotParams, load_yaml
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
-from crawler_control.params import ParamSpec
 from crawler_control.sea_control import (
     SeaConfig,
     SeaGains,
@@ -29,6 +27,8 @@ from crawler_control.sea_control import (
     check_setpoint,
     scheduled_setpoints,
 )
+from crawler_model.config import ROBOT_YAML, RobotParams, load_yaml
+from crawler_model.params import ParamSpec
 from crawler_msgs_py.errors import MalformedMessageError
 from crawler_msgs_py.messages import Diagnostic, Level, RobotState, SeaCommand, SeaSetpoint
 from crawler_msgs_py.names import Topics

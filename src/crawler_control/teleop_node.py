@@ -14,8 +14,8 @@ from std_srvs.srv import Trigger
 
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
-from crawler_control.params import ParamSpec
 from crawler_control.teleop import JoySample, JoyTeleop, TeleopConfig, TeleopOutput
+from crawler_model.params import ParamSpec
 from crawler_msgs_py.messages import Diagnostic, Level, stamp_to_s
 from crawler_msgs_py.names import Services, Topics
 from crawler_msgs_py.topics import TOPICS

@@ -31,8 +31,6 @@ from typing import Any
 import can
 import numpy as np
 
-from crawler_control.config import load_yaml, resolve_config
-from crawler_control.params import ParamSpec
 from crawler_hw_bridge.bus import BusHealth, CanBus, bus_opener
 from crawler_hw_bridge.codec import (
     HOST,
@@ -54,13 +52,15 @@ from crawler_hw_bridge.wiring import (
     command_signals,
     torque_constants,
 )
+from crawler_model.config import load_yaml, resolve_config
+from crawler_model.params import ParamSpec
 from crawler_msgs_py.backend import Backend, BackendSample
 from crawler_msgs_py.messages import Diagnostic, ImuState, Level, RobotCommand, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, SEA_JOINTS, SEA_MOTORS
 
 _LOG = logging.getLogger("crawler_hw_bridge")
-HW_BRIDGE_YAML = "hw_bridge.yaml"
-NODE_NAME = "hw_bridge"
+BRIDGE_YAML = "bridge.yaml"
+NODE_NAME = "bridge"
 DIAG_PREFIX = "omnicrawler/can: "
 #: How long a clamp or a rejected frame keeps the protocol diagnostic at WARN, s.
 PROTOCOL_WARN_HOLD_S = 1.0
@@ -162,15 +162,15 @@ _DESCRIPTIONS: dict[str, tuple[str, float | None, float | None]] = {
 
 
 def _yaml_defaults() -> dict[str, Any]:
-    params = load_yaml(HW_BRIDGE_YAML)[NODE_NAME]["ros__parameters"]
+    params = load_yaml(BRIDGE_YAML)[NODE_NAME]["ros__parameters"]
     missing = [k for k in _FIELDS if k not in params]
     if missing:
-        raise ValueError(f"{HW_BRIDGE_YAML}: missing CAN parameter(s) {missing}")
+        raise ValueError(f"{BRIDGE_YAML}: missing CAN parameter(s) {missing}")
     return {k: params[k] for k in _FIELDS}
 
 
 def can_specs() -> tuple[ParamSpec, ...]:
-    """The CAN parameters as ParamSpecs, defaults from config/hw_bridge.yaml (all read-only:
+    """The CAN parameters as ParamSpecs, defaults from config/bridge.yaml (all read-only:
     the bus and the protocol cannot change under a running robot)."""
     defaults = _yaml_defaults()
     return tuple(

@@ -24,6 +24,7 @@ import cantools
 from cantools.database.can import Message
 
 from crawler_hw_bridge.errors import CanInitError
+from crawler_model.config import resolve_config
 
 DBC_FILE = "omnicrawler.dbc"
 HOST = "Host"
@@ -145,8 +146,6 @@ class _Entry:
 
 def default_dbc_path() -> Path:
     """``omnicrawler.dbc`` in the installed/source configuration directory."""
-    from crawler_control.config import resolve_config
-
     return resolve_config(DBC_FILE)
 
 

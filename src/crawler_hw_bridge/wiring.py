@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from crawler_control.config import load_yaml
+from crawler_model.config import load_yaml
 from crawler_msgs_py.names import MODULES, SEA_JOINTS
 
 

@@ -1,13 +1,13 @@
 """The one backend interface behind the bridge node, and the registry that picks one by name.
 
 A backend owns the robot (the pybullet world or the CAN bus); the bridge node only moves
-messages. The registry maps the ``backend`` parameter to an implementation by import path, so
-this contract layer never imports a backend (python-can's interface registry works the same way).
+messages. Backends are registered as package entry points in :data:`ENTRY_POINT_GROUP` (see
+``setup.cfg``), one per name in :data:`BACKENDS`, so neither this contract nor the bridge node
+imports a backend: the packaging metadata wires them, as python-can's interface plugins do.
 """
 
 from __future__ import annotations
 
-import importlib
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -80,26 +80,7 @@ class Backend(ABC):
         """The ``enable`` service was called (idempotent); forwarded like :meth:`set_e_stop`."""
 
 
-#: backend parameter value -> "module:Class"
-BACKENDS: dict[str, str] = {
-    "sim": "crawler_sim_bridge.backend:SimBackend",
-    "can": "crawler_hw_bridge.backend:CanBackend",
-    "can-emulated": "crawler_hw_bridge.emulated:EmulatedCanBackend",
-}
-
-
-def load_backend(name: str) -> type[Backend]:
-    """The Backend class registered as ``name``.
-
-    Raises ValueError for an unknown name (listing the valid ones) and ImportError when the
-    backend's package is not installed or not yet implemented.
-    """
-    try:
-        target = BACKENDS[name]
-    except KeyError:
-        raise ValueError(f"unknown backend {name!r}; valid: {sorted(BACKENDS)}") from None
-    module_name, _, class_name = target.partition(":")
-    cls = getattr(importlib.import_module(module_name), class_name)
-    if not (isinstance(cls, type) and issubclass(cls, Backend)):
-        raise TypeError(f"{target} is not a Backend")
-    return cls
+#: The values of the ``backend`` parameter.
+BACKENDS: tuple[str, ...] = ("sim", "can", "can-emulated")
+#: The entry-point group under which each backend package registers its bridge plugin.
+ENTRY_POINT_GROUP = "omnicrawler.backends"

@@ -31,9 +31,16 @@ from typing import Any
 import numpy as np
 import pybullet
 
-from crawler_control import statics
-from crawler_control.config import RobotParams, load_yaml
-from crawler_control.stdio import stdout_to_stderr
+from crawler_model import statics
+from crawler_model.config import RobotParams, load_yaml
+from crawler_model.pipes import (
+    PipeWorld,
+    add_pipe_visuals,
+    build_pipe,
+    perpendicular,
+    plan_world,
+)
+from crawler_model.scenario import Scenario, load_scenario
 from crawler_msgs_py.backend import Backend, BackendSample
 from crawler_msgs_py.messages import (
     ContactTruth,
@@ -62,14 +69,7 @@ from crawler_sim_bridge.actuators import (
     quantise,
 )
 from crawler_sim_bridge.model import SimModel
-from crawler_sim_bridge.pipes import (
-    PipeWorld,
-    add_pipe_visuals,
-    build_pipe,
-    perpendicular,
-    plan_world,
-)
-from crawler_sim_bridge.scenario import Scenario, load_scenario
+from crawler_sim_bridge.stdio import stdout_to_stderr
 from crawler_sim_bridge.urdf import urdf_text
 
 JOINT_MODES = ("spring", "sea")
@@ -140,13 +140,13 @@ class SimBackend(Backend):
         joints: per-joint overrides, e.g. ``{"j2": {"mode": "spring"}, "j1": {"preload_nm":
             0.2, "stiffness_nm_per_rad": 0.5}}``; keys mode / preload_nm / stiffness_nm_per_rad.
         preload_from: ``(statics_model, mu, margin)``: preload all four joints with the
-            torques of `crawler_control.statics.solve` for the start pipe (stiffness τ/Δθ as the
+            torques of `crawler_model.statics.solve` for the start pipe (stiffness τ/Δθ as the
             paper); default: the scenario's ``robot.preload_from``, else the paper's stiffness
             (``springs.stiffness_nm_per_deg``) wound by the geometric wind-up.
 
     Raises:
         ValueError: a bad rate, μ or joint override (the message names it).
-        crawler_sim_bridge.scenario.ScenarioError: unknown or malformed scenario.
+        crawler_model.scenario.ScenarioError: unknown or malformed scenario.
         SimError: ``preload_from`` has no feasible statics solution.
     """
 

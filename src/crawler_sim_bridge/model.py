@@ -1,7 +1,7 @@
 """The simulation model read from ``config/robot.yaml``: Table I, actuator data, physics settings.
 
 Nothing of the robot model is a constant in code: `SimModel.from_yaml` reads the ``robot``
-section (via `crawler_control.config.RobotParams` and the actuator keys) and the ``simulation``
+section (via `crawler_model.config.RobotParams` and the actuator keys) and the ``simulation``
 section.
 """
 
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from crawler_control.config import ROBOT_YAML, RobotParams, load_yaml, lookup
+from crawler_model.config import ROBOT_YAML, RobotParams, load_yaml, lookup
 from crawler_sim_bridge.actuators import GearmotorSpec, SeaSpec
 
 
@@ -158,5 +158,5 @@ class SimModel:
 
     @classmethod
     def from_yaml(cls, path: str | Path | None = None) -> SimModel:
-        """Load robot.yaml from `crawler_control.config.config_dir()` or ``path``."""
+        """Load robot.yaml from `crawler_model.config.config_dir()` or ``path``."""
         return cls.from_dict(load_yaml(ROBOT_YAML if path is None else path))

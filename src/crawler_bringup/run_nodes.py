@@ -3,12 +3,12 @@
 - :class:`RunCommander`: the operator of a scripted run — ``cmd_body`` at a constant crawl speed
   (re-sent every ``refresh_s`` of sim time, so module_sync's ``cmd_timeout_s`` never trips) and
   optionally a latched ``roll_target``.
-- :class:`JoyReplayer`: replays a joy script (:mod:`crawler_control.joy_script`) on ``joy``,
+- :class:`JoyReplayer`: replays a joy script (:mod:`crawler_bringup.joy_script`) on ``joy``,
   stamped with the sim time of the state it is published on (teleop checks the stamp).
 - :class:`RunRecorder`: listens to ground truth, joint states, IMU, SEA setpoints and
   ``/diagnostics`` (from the second state on: until the first has been answered, the
   controllers rightly report that they are waiting for it) and feeds the pure
-  :class:`crawler_control.run.ClimbMonitor` and :class:`crawler_control.run.TorqueTracking`.
+  :class:`crawler_bringup.monitor.ClimbMonitor` and :class:`crawler_bringup.monitor.TorqueTracking`.
 
 The first two are driven by ``joint_states`` (the bridge's cycle), not by timers, so that a
 lockstep run does the same thing at the same sim time on every run.
@@ -23,8 +23,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Float64
 
-from crawler_control.joy_script import JoyPlayer
-from crawler_control.run import ClimbMonitor, TorqueTracking
+from crawler_bringup.joy_script import JoyPlayer
+from crawler_bringup.monitor import ClimbMonitor, TorqueTracking
 from crawler_msgs_py.errors import MalformedMessageError
 from crawler_msgs_py.messages import (
     BodyCommand,

@@ -1,7 +1,7 @@
 """Scenario files: a pipe world, its friction, the robot's start and what it should achieve.
 
 ``load_scenario("vertical_acrylic")`` reads ``config/scenarios/vertical_acrylic.yaml`` (found with
-`crawler_control.config.config_dir`); any existing path to a YAML file works as well, so users
+`crawler_model.config.config_dir`); any existing path to a YAML file works as well, so users
 can write their own pipes. The format is described in docs/simulation.md.
 """
 
@@ -14,8 +14,8 @@ from typing import Any
 
 import yaml
 
-from crawler_control.config import config_dir
-from crawler_sim_bridge.pipes import PipePath
+from crawler_model.config import config_dir
+from crawler_model.pipes import PipePath
 
 SCENARIO_DIR = "scenarios"
 

@@ -95,7 +95,7 @@ def lookup(data: dict[str, Any], dotted: str) -> Any:
 class RobotParams:
     """The robot description of ``robot.yaml`` (SI units; angles in degrees where named _deg).
 
-    The statics optimiser validates the physical ranges (see `crawler_control.statics`).
+    The statics optimiser validates the physical ranges (see `crawler_model.statics`).
     """
 
     gravity_mps2: float

@@ -34,33 +34,26 @@ class EmulatedCanBackend(Backend):
     """A CanBackend talking to emulated boards that drive ``plant``.
 
     Args:
-        plant: the Backend the boards actuate; default ``SimBackend(**plant_kwargs)``.
+        plant: the Backend the boards actuate (the pybullet SimBackend in the ``can-emulated``
+            plugin).
         config: CAN parameters (interface/channel are replaced by a private virtual channel).
         emulator: keyword arguments of :class:`FirmwareEmulator` (boot_time_s, seed, ...).
         bench_time_s: at :meth:`start` the boards power up, are configured and (with
             ``auto_enable``) enabled during this much protocol time while the plant is held —
             the robot is switched on before it is let go in the pipe. Protocol time is plant
             time minus ``bench_time_s`` during it, plant time afterwards.
-        plant_kwargs: passed to SimBackend when ``plant`` is None (scenario, mu, ...).
     """
 
     simulated = True
 
     def __init__(
         self,
-        plant: Backend | None = None,
+        plant: Backend,
         *,
         config: CanConfig | None = None,
         emulator: Mapping[str, Any] | None = None,
         bench_time_s: float = 0.5,
-        **plant_kwargs: Any,
     ):
-        if plant is None:
-            from crawler_sim_bridge.backend import SimBackend
-
-            plant = SimBackend(**plant_kwargs)
-        elif plant_kwargs:
-            raise TypeError(f"plant given: unexpected arguments {sorted(plant_kwargs)}")
         self.plant = plant
         self.bench_time_s = float(bench_time_s)
         self._offset_s = 0.0

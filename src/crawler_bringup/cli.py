@@ -16,16 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from crawler_control import run as run_command
-from crawler_control import statics
-from crawler_control.config import RobotParams
+from crawler_bringup import run as run_command
+from crawler_bringup.errors import UsageError
+from crawler_model import statics
+from crawler_model.config import RobotParams
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_USAGE = 0, 1, 2
 SWEEP_MUS = (0.4, 0.55, 0.7, 0.9)
-
-
-class UsageError(Exception):
-    """Bad command-line input; printed as one line, exit code 2."""
 
 
 def _usage(message: str) -> UsageError:

@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linprog
 
-from crawler_control.config import RobotParams
+from crawler_model.config import RobotParams
 
 MODELS: tuple[str, ...] = ("freebody", "paper")
 PAPER_TORQUES_NM = (0.2359, 0.3683, 0.2760, 0.1310)  # published, Ø75 mm vertical, μ = 0.7

@@ -4,10 +4,10 @@
   feed-forward shared by normal force (ground truth), the SEAs holding their start preload.
 * `record`: run a backend under that command and keep the time series (a `Record`).
 * `statics_check`: compare a settled vertical hold with the free-body statics model
-  (`crawler_control.statics.freebody_system`) in both directions.
+  (`crawler_model.statics.freebody_system`) in both directions.
 * `plot_climb`: height, per-module normal force and joint torques against time.
 
-``python -m crawler_sim_bridge.report --snapshot docs/img/vertical_acrylic.png --plot
+``python -m crawler_bringup.sim_report --snapshot docs/img/vertical_acrylic.png --plot
 docs/img/climb.png --tables`` regenerates the pictures and prints the tables of the docs.
 """
 
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from crawler_control import statics
+from crawler_model import statics
 from crawler_msgs_py.messages import (
     ModuleCommand,
     RobotCommand,

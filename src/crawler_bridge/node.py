@@ -1,6 +1,6 @@
 """The bridge node: exposes any :class:`~crawler_msgs_py.backend.Backend` on the contract topics.
 
-Thin by design: the decisions live in :mod:`crawler_control.bridge_logic`; this node converts
+Thin by design: the decisions live in :mod:`crawler_bridge.logic`; this node converts
 messages and parameters, owns the backend's start/stop, and drives the step loop:
 
     write(gated command) → advance(1 / publish_rate_hz) → read() → publish
@@ -25,7 +25,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
-from crawler_control.bridge_logic import (
+from crawler_bridge.logic import (
     STREAMS,
     CommandGate,
     Decision,
@@ -33,8 +33,10 @@ from crawler_control.bridge_logic import (
     Pacer,
     StreamStatus,
 )
-from crawler_control.params import ParamSpec, declare
-from crawler_msgs_py.backend import Backend, BackendSample
+from crawler_bridge.registry import BackendFactory, load_plugin, registered_backends
+from crawler_control.params import declare
+from crawler_model.params import ParamSpec
+from crawler_msgs_py.backend import BACKENDS, Backend, BackendSample
 from crawler_msgs_py.errors import MalformedMessageError
 from crawler_msgs_py.messages import (
     Diagnostic,
@@ -103,7 +105,14 @@ BRIDGE_SPECS: tuple[ParamSpec, ...] = (
     ),
 )
 
-BackendFactory = Callable[[Mapping[str, Any]], Backend]
+#: The bridge's ``backend`` parameter: which registered backend drives the robot.
+BACKEND_SPEC = ParamSpec(
+    "backend",
+    "sim",
+    "which backend drives the robot: " + ", ".join(BACKENDS),
+    read_only=True,
+    choices=BACKENDS,
+)
 
 _COMMAND_TYPES = {Topics.MODULE_COMMANDS: ModuleCommand, Topics.SEA_COMMANDS: SeaCommand}
 # At real_time_factor 0 one tick steps for up to this much wall time before the executor
@@ -116,20 +125,23 @@ _DIAG_CHECK_BACKEND_S = 0.01
 
 
 class BridgeNode(Node):
-    """A rclpy node around ``backend`` (an instance, or a factory given the parameter values).
+    """A rclpy node around a backend: ``backend`` is an instance, a factory given the parameter
+    values, or None: then the ``backend`` parameter names a registered plugin, whose
+    parameters are declared and whose extra interfaces are attached.
 
-    ``backend_specs`` are extra parameters the factory needs (declared on this node too, so
+    ``backend_specs`` are extra parameters a factory needs (declared on this node too, so
     they appear in its YAML and ``ros2 param``). The node starts the backend and publishes its
     initial state (again when un-``paused``); :meth:`shutdown` commands the safe state and
-    stops it. Remaining keyword arguments go to :class:`rclpy.node.Node` (``context``,
-    ``parameter_overrides``, ...).
+    stops it; a constructor that fails after the backend was made stops it too. Remaining
+    keyword arguments go to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
 
-    Raises ValueError for invalid parameter values; whatever ``backend.start()`` raises.
+    Raises ValueError for invalid parameter values, ImportError for a backend whose
+    dependencies are not installed, and whatever the factory or ``backend.start()`` raises.
     """
 
     def __init__(
         self,
-        backend: Backend | BackendFactory,
+        backend: Backend | BackendFactory | None = None,
         *,
         node_name: str = "bridge",
         backend_specs: Sequence[ParamSpec] = (),
@@ -137,8 +149,27 @@ class BridgeNode(Node):
         **node_kwargs: Any,
     ) -> None:
         super().__init__(node_name, **node_kwargs)
-        specs = BRIDGE_SPECS + tuple(backend_specs)
-        self.params: dict[str, Any] = declare(self, specs, self._on_params)
+        self._detach: Callable[[], None] | None = None
+        self._stopped = False
+        self.backend: Backend | None = None
+        self._step_timer = self._fallback_timer = None
+        try:
+            self._build(backend, tuple(backend_specs), paused)
+        except BaseException:  # incl. SIGINT while starting: the actuators still get safe
+            self.shutdown()
+            raise
+
+    def _build(
+        self, backend: Backend | BackendFactory | None, specs: tuple[ParamSpec, ...], paused: bool
+    ) -> None:
+        if backend is None:
+            name = declare(self, (BACKEND_SPEC,))["backend"]
+            if name not in registered_backends():
+                raise ValueError(f"backend {name!r} is not installed")
+            plugin = load_plugin(name)
+            backend, specs = plugin.make, specs + plugin.specs
+            self._detach = plugin.attach(self)
+        self.params: dict[str, Any] = declare(self, BRIDGE_SPECS + specs, self._on_params)
         self.backend = backend if isinstance(backend, Backend) else backend(self.params)
         self._dt_s = 1.0 / self.params["publish_rate_hz"]
         self._gate = CommandGate(self.params["command_timeout_s"], self.backend.initial_command())
@@ -146,7 +177,6 @@ class BridgeNode(Node):
         self._lockstep = self._make_lockstep(self.params)
         self._malformed = dict.fromkeys(STREAMS, 0)
         self._backend_errors = 0
-        self._stopped = False
         self.cycles = 0
         self._end_time_s: float | None = None
         self._paused = paused
@@ -528,8 +558,14 @@ class BridgeNode(Node):
         if self._stopped:
             return
         self._stopped = True
-        self._sync_step_timer()
+        if self._step_timer is not None:
+            self._sync_step_timer()
         try:
-            self.backend.stop()
+            if self.backend is not None:
+                self.backend.stop()
         except Exception as exc:
             self.get_logger().error(f"backend stop failed: {exc!r}")
+        finally:
+            if self._detach is not None:
+                self._detach()
+                self._detach = None

@@ -21,11 +21,11 @@ from typing import Any
 
 import numpy as np
 
-from crawler_control import statics
-from crawler_control.config import RobotParams, load_yaml
 from crawler_control.module_sync import ModuleSync, ModuleSyncConfig
 from crawler_control.roll_alignment import Phase, RollAlignment, RollAlignmentConfig
 from crawler_control.sea_control import SeaConfig, SeaLimits, SeaTorqueController
+from crawler_model import statics
+from crawler_model.config import RobotParams, load_yaml
 from crawler_msgs_py.messages import (
     BodyCommand,
     ModuleCommand,
@@ -35,6 +35,7 @@ from crawler_msgs_py.messages import (
     roll_about_axis,
 )
 from crawler_msgs_py.names import PASSIVE_JOINTS, SEA_JOINTS
+from crawler_sim_bridge.backend import SimBackend
 
 _SEA = [PASSIVE_JOINTS.index(j) for j in SEA_JOINTS]
 
@@ -250,8 +251,6 @@ def build(
     preload) when J2/J3 are SEAs, and optionally roll alignment about the start axis.
     ``control_hz`` defaults to ``physics_hz``; ``backend_kwargs`` go to SimBackend (``mu``,
     ``preload_from``, ``joints``)."""
-    from crawler_sim_bridge.backend import SimBackend
-
     backend = SimBackend(scenario, physics_hz=physics_hz, **dict(backend_kwargs or {}))
     backend.start()
     axis = backend.pipe_axis_at(backend.read().pose.position)[1]

@@ -11,8 +11,11 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from rclpy.qos import QoSProfile
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+
+from crawler_msgs_py.topics import TOPICS
 
 
 def ros_type_name(msg_type: type) -> str:
@@ -65,10 +68,6 @@ def record_topics(node: Any, path: str | Path, topic_names: Iterable[str]) -> Te
     Uses each topic's contract QoS with a deeper history so that nothing is dropped between
     executor turns.
     """
-    from rclpy.qos import QoSProfile
-
-    from crawler_msgs_py.topics import TOPICS
-
     specs = [TOPICS[name] for name in topic_names]
     log = TelemetryLog(path, {s.name: ros_type_name(s.msg_type) for s in specs})
     for spec in specs:

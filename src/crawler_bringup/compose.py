@@ -1,0 +1,274 @@
+"""The one-process composition of a run (:class:`Bringup`): the bridge over the chosen
+backend and the control stack on one executor, each node from its YAML under ``config/`` with
+the plan's overrides, plus the operator (a fixed crawl command or a joy script), the recorder
+and optionally the telemetry bag."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
+
+from crawler_bridge.node import BridgeNode
+from crawler_bringup.joy_script import JoyPlayer
+from crawler_bringup.monitor import ClimbMonitor, TorqueTracking
+from crawler_bringup.plan import RunOptions, RunPlan
+from crawler_bringup.run_nodes import JoyReplayer, RunCommander, RunRecorder
+from crawler_bringup.telemetry import record_topics
+from crawler_control.module_sync_node import ModuleSyncNode
+from crawler_control.roll_alignment import Phase
+from crawler_control.roll_alignment_node import RollAlignmentNode
+from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
+from crawler_control.teleop_node import TeleopNode
+from crawler_model.config import config_dir
+from crawler_msgs_py.messages import roll_about_axis
+from crawler_msgs_py.names import Topics
+
+#: Topics of the telemetry bag (``--log``); the ones a backend does not produce stay empty.
+LOG_TOPICS: tuple[str, ...] = (
+    Topics.JOINT_STATES,
+    Topics.IMU,
+    Topics.BODY_COMMAND,
+    Topics.MODULE_COMMANDS,
+    Topics.SEA_COMMANDS,
+    Topics.SEA_SETPOINTS,
+    Topics.E_STOP,
+    Topics.DIAGNOSTICS,
+    Topics.JOY,
+    Topics.ROLL_TARGET,
+    Topics.ROLL_COMMAND,
+    Topics.GROUND_TRUTH_POSE,
+    Topics.GROUND_TRUTH_CONTACTS,
+)
+
+
+def make_executor(context: Any) -> tuple[Any, str]:
+    """EventsExecutor where it works, else the SingleThreadedExecutor (and its name)."""
+
+    try:
+        from rclpy.experimental import EventsExecutor  # experimental: absent in some builds
+
+        return EventsExecutor(context=context), "EventsExecutor"
+    except (ImportError, AttributeError, RuntimeError, TypeError):
+        return SingleThreadedExecutor(context=context), "SingleThreadedExecutor"
+
+
+class Bringup:
+    """The nodes of one run on one executor. Close with :meth:`close` (idempotent).
+
+    Raises ValueError (bad parameters, a joy script the pad cannot play), and whatever the
+    backend raises when it starts.
+    """
+
+    def __init__(self, opts: RunOptions, plan: RunPlan) -> None:
+        self.opts, self.plan = opts, plan
+        self.context = rclpy.Context()
+        # No rclpy signal handlers: `execute` handles SIGINT itself (rclpy's handler does not
+        # stop a spin on a non-default context).
+        rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.nodes: list[Any] = []
+        self.log: Any = None
+        self.stepping_wall_s = 0.0
+        ctx = self.context
+        sim_time = [Parameter("use_sim_time", value=True)] if plan.sim_time else []
+        try:
+            self.executor, self.executor_name = make_executor(ctx)
+            lockstep = [Topics.MODULE_COMMANDS] + (
+                [Topics.SEA_COMMANDS] if opts.sea == "on" else []
+            )
+            overrides = {
+                "backend": opts.backend,
+                "scenario": opts.scenario,
+                "sea": opts.sea,
+                "gui": opts.gui,
+                "mode": opts.mode,
+                "real_time_factor": opts.rtf,
+                "lockstep_topics": lockstep,
+                "publish_rate_hz": opts.rate_hz,
+                "physics_hz": opts.physics_hz,
+                "mu": opts.mu,
+                "log_file": None if opts.can_log is None else str(opts.can_log),
+            }
+            # (a backend ignores the overrides of parameters it does not declare)
+            params = [Parameter(k, value=v) for k, v in overrides.items() if v is not None]
+            self.bridge = self.add(BridgeNode(context=ctx, parameter_overrides=params, paused=True))
+
+            def controller(cls: type, name: str, *files: str) -> Any:
+                args = ["--ros-args"]
+                for f in files:
+                    args += ["--params-file", str(config_dir() / f)]
+                values = plan.params.get(name, {})
+                return self.add(
+                    cls(
+                        context=ctx,
+                        cli_args=args,
+                        parameter_overrides=[Parameter(k, value=v) for k, v in values.items()]
+                        + sim_time,
+                    )
+                )
+
+            self.teleop = controller(TeleopNode, "teleop", "teleop.yaml", "teleop_xbox.yaml")
+            self.module_sync = controller(ModuleSyncNode, "module_sync", "module_sync.yaml")
+            self.roll_alignment = controller(
+                RollAlignmentNode, "roll_alignment", "roll_alignment.yaml"
+            )
+            self.sea = None
+            if opts.sea == "on":
+                self.sea = controller(
+                    SeaTorqueControllerNode, "sea_torque_controller", "sea_torque_controller.yaml"
+                )
+            joy = opts.joy_script
+            roll = None if opts.roll_target_deg is None else math.radians(opts.roll_target_deg)
+            self.commander = self.add(
+                RunCommander(
+                    None if joy is not None else opts.speed_mps,
+                    roll,
+                    self.bridge.now_s() + opts.settle_s,
+                    context=ctx,
+                    parameter_overrides=sim_time,
+                )
+            )
+            self.replayer = None
+            if joy is not None:
+                player = JoyPlayer(joy.bind(self.teleop.config), joy.rate_hz)
+                self.replayer = self.add(JoyReplayer(player, self.bridge.now_s(), context=ctx))
+            self.monitor = (
+                ClimbMonitor(0.0)
+                if joy is not None
+                else ClimbMonitor(opts.speed_mps, self.bridge.now_s() + opts.settle_s)
+            )
+            self.tracking = TorqueTracking(self.bridge.now_s() + opts.settle_s)
+            self.recorder = self.add(RunRecorder(self.monitor, self.tracking, context=ctx))
+            if opts.log_dir is not None:
+                logger = self.add(
+                    rclpy.create_node("telemetry", context=ctx, parameter_overrides=sim_time)
+                )
+                self.log = record_topics(logger, opts.log_dir, LOG_TOPICS)
+        except BaseException:
+            self.close()
+            raise
+
+    def add(self, node: Any) -> Any:
+        """Put ``node`` on the run's executor (closed with the run)."""
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def _ready(self) -> bool:
+        b = self.bridge
+        states = 2 + (self.sea is not None) + (self.log is not None)
+        states += self.replayer is not None or self.commander.speed_mps is not None
+        clocks = sum(1 for n in self.nodes if n is not b and n.get_parameter("use_sim_time").value)
+        return (
+            b.count_subscribers(Topics.JOINT_STATES) >= states
+            and b.count_publishers(Topics.MODULE_COMMANDS) >= 1
+            and (self.sea is None or b.count_publishers(Topics.SEA_COMMANDS) >= 1)
+            and b.count_subscribers(Topics.GROUND_TRUTH_CONTACTS) >= 1
+            and b.count_subscribers(Topics.CLOCK) >= clocks
+            and b.count_subscribers(Topics.BODY_COMMAND) >= 1
+            and (self.replayer is None or b.count_subscribers(Topics.JOY) >= 1)
+        )
+
+    def wait_for_discovery(self, timeout_s: float = 10.0) -> bool:
+        """Spin until the nodes see each other, then until the inputs of the start have arrived
+        (the crawl command at module_sync, the SEA schedule at the recorder, the roll target at
+        roll_alignment), so that every run starts alike. False on timeout."""
+
+        deadline = time.monotonic() + timeout_s
+        while not self._ready():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.02)
+        speed = self.commander.speed_mps if self.commander.publish_command() else None
+        checks = [
+            lambda: speed is None or self.module_sync.core.references(0.0)[0] == speed,
+            lambda: self.sea is None or self.tracking.setpoint_nm is not None,
+            lambda: (
+                self.opts.roll_target_deg is None
+                or self.roll_alignment.core.phase is Phase.ALIGNING
+            ),
+        ]
+        while not all(check() for check in checks):
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.02)
+        return True
+
+    def run(
+        self,
+        duration_s: float,
+        progress: Callable[[float], None],
+        should_stop: Callable[[], bool] = lambda: False,
+    ) -> bool:
+        """Step ``duration_s`` of backend time; ``progress`` gets the elapsed backend time about
+        every 0.1 s of wall time. Returns False if ``should_stop`` ended it early."""
+
+        bridge = self.bridge
+        start = bridge.now_s()
+        bridge.end_time_s = start + duration_s
+        done = Future()
+
+        def _finish() -> None:
+            if not done.done():
+                done.set_result(True)
+
+        def _watch() -> None:
+            elapsed = bridge.now_s() - start
+            progress(elapsed)
+            if should_stop() or elapsed >= duration_s - 1e-9:  # (also: nothing to step)
+                _finish()
+
+        timer = bridge.create_timer(0.1, _watch, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        bridge.on_end = _finish
+        wall0 = time.monotonic()
+        bridge.paused = False
+        try:
+            # Bounded waits: EventsExecutor's spin_until_future_complete without a timeout
+            # busy-spins past the future's completion (rclpy Jazzy).
+            while not done.done() and not should_stop() and self.context.ok():
+                self.executor.spin_until_future_complete(done, timeout_sec=0.5)
+            bridge.paused = True
+            self.stepping_wall_s = (bridge.ended_wall_s or time.monotonic()) - wall0
+            progress(bridge.now_s() - start)
+            self._drain()
+        finally:
+            bridge.on_end = None
+            timer.destroy()
+        return bridge.now_s() >= bridge.end_time_s - 1e-9
+
+    def _drain(self, quiet_s: float = 0.05) -> None:
+        """Let the last published samples reach the recorder."""
+        deadline = time.monotonic() + quiet_s
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def roll_error_deg(self) -> float | None:
+        """Roll target − measured roll about the pipe axis at the end (IMU), deg."""
+        orientation = self.recorder.last_orientation
+        if self.opts.roll_target_deg is None or orientation is None:
+            return None
+        roll = math.degrees(roll_about_axis(orientation, self.plan.pipe.axis))
+        return round(math.remainder(self.opts.roll_target_deg - roll, 360.0), 3)
+
+    def close(self) -> None:
+        """Shut the nodes down (safe commands), flush and close the bag, destroy the nodes."""
+
+        for node in reversed(self.nodes):
+            getattr(node, "shutdown", lambda: None)()
+        executor = getattr(self, "executor", None)
+        if executor is not None:
+            executor.shutdown()
+        if self.log is not None:
+            self.log.close()
+        for node in reversed(self.nodes):
+            node.destroy_node()
+        self.nodes = []
+        rclpy.try_shutdown(context=self.context)

@@ -1,0 +1,34 @@
+"""The ``can-emulated`` backend of ``ros2 run omnicrawler bridge``: the CAN parameters (the
+interface and channel are replaced by a private virtual bus) plus the pybullet plant's."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from rclpy.logging import get_logger
+
+from crawler_bridge.registry import BackendPlugin
+from crawler_can_emulated.backend import EmulatedCanBackend
+from crawler_hw_bridge.backend import CanConfig, can_specs
+from crawler_hw_bridge.plugin import forward_driver_log
+from crawler_sim_bridge.plugin import PLANT_SPECS, make_plant
+
+
+def make_backend(params: Mapping[str, Any]) -> EmulatedCanBackend:
+    """Emulated boards (SEAs at J2/J3) driving the pybullet plant of the parameters.
+
+    Raises ValueError (bad parameters), CanInitError (the DBC cannot be loaded).
+    """
+    return EmulatedCanBackend(
+        make_plant({**params, "sea": "on"}, get_logger("bridge").warning),
+        config=CanConfig.from_params(params),
+    )
+
+
+PLUGIN = BackendPlugin(
+    specs=(*can_specs(), *PLANT_SPECS),
+    make=make_backend,
+    attach=forward_driver_log,
+    extra="sim",
+)

@@ -1,0 +1,96 @@
+"""The robot as ``config/run.yaml`` builds it for a pipe (pure): the spring design of the
+passive joints and the statics solutions the SEA schedule and the load shares come from.
+
+One source for `omnicrawler run`, the launch plan and a bridge started by hand, so that the
+robot of a launched stack is the robot of the bringup.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from crawler_model import statics
+from crawler_model.config import RobotParams
+from crawler_model.scenario import Scenario
+from crawler_msgs_py.names import PASSIVE_JOINTS, SEA_JOINTS
+
+
+@dataclass(frozen=True)
+class Pipe:
+    """The pipe at the robot's start (from the scenario): diameter (m), friction, incline
+    (deg, 90 = vertical), robot roll (deg) and the unit axis toward the robot's front."""
+
+    diameter_m: float
+    mu: float
+    incline_deg: float
+    roll_deg: float
+    axis: tuple[float, float, float]
+
+    @classmethod
+    def of(cls, scenario: Scenario, mu: float | None = None) -> Pipe:
+        """From a scenario; ``mu`` replaces its friction."""
+        _, tangent, _, _ = scenario.main.frame_at(scenario.start_s_m)
+        axis = tuple(float(v) for v in np.asarray(tangent) / np.linalg.norm(tangent))
+        incline = math.degrees(math.asin(float(np.clip(axis[2], -1.0, 1.0))))
+        return cls(
+            scenario.start_diameter_m,
+            float(scenario.mu if mu is None else mu),
+            round(incline, 9),
+            scenario.roll_deg,
+            axis,  # type: ignore[arg-type]
+        )
+
+
+def solve(
+    params: RobotParams, case: statics.PipeCase, model: str, fallback: str, margin: float = 1.0
+) -> tuple[statics.StaticsResult, str]:
+    """The statics optimum with ``model``, or with ``fallback`` where ``model`` does not apply
+    (the paper model is vertical-only), and the model used. Raises ValueError if infeasible."""
+    try:
+        result = statics.solve(params, case, model=model, margin=margin)
+    except ValueError:
+        model = fallback
+        result = statics.solve(params, case, model=model, margin=margin)
+    if not result.feasible or result.torque_nm is None:
+        raise ValueError(
+            f"statics ({model}) for D = {case.diameter_m} m, μ = {case.mu}, incline "
+            f"{case.incline_deg:g}°: {result.message}"
+        )
+    return result, model
+
+
+def spring_joints(
+    params: RobotParams, design: dict[str, Any], diameter_m: float
+) -> dict[str, dict[str, float]]:
+    """SimBackend ``joints`` overrides for torsion springs designed as ``design`` (statics
+    model, μ, margin) in a vertical pipe of the robot's design diameter, with the paper's
+    stiffness k = τ/Δθ, wound up by the wind-up of a pipe of ``diameter_m``. Raises ValueError
+    if the design case is infeasible."""
+    case = statics.PipeCase(params.design_pipe_diameter_m, float(design["mu"]), 90.0, 0.0)
+    result, _ = solve(params, case, design["model"], design["model"], float(design["margin"]))
+    k_deg = np.abs(
+        np.array(result.torque_nm) / np.array(statics.windup_deg(params, case.diameter_m))
+    )
+    preload = k_deg * np.array(statics.windup_deg(params, diameter_m))
+    return {
+        j: {"preload_nm": float(t), "stiffness_nm_per_rad": float(math.degrees(k))}
+        for j, t, k in zip(PASSIVE_JOINTS, preload, k_deg, strict=True)
+    }
+
+
+def plant_joints(
+    params: RobotParams, run_config: dict[str, Any], scenario: Scenario, sea: str
+) -> dict[str, dict[str, Any]]:
+    """SimBackend ``joints`` overrides of the simulated robot: the run's spring design (unless
+    the scenario sets its own preloads) and, with ``sea='off'``, J2/J3 as passive springs."""
+    joints: dict[str, dict[str, Any]] = {}
+    if scenario.preload_from is None:
+        joints = spring_joints(params, run_config["springs"], scenario.start_diameter_m)
+    if sea == "off":
+        for j in SEA_JOINTS:
+            joints[j] = {**joints.get(j, {}), "mode": "spring"}
+    return joints

@@ -1,0 +1,107 @@
+"""The ``sim`` backend of ``ros2 run omnicrawler bridge``: the pybullet `SimBackend`, its
+parameters and the ``snapshot`` service.
+
+Parameters: config/bridge.yaml. ``gui:=true`` opens the pybullet GUI when a display exists
+(``DISPLAY`` set), else it warns and stays headless. The robot's springs come from
+config/run.yaml (`crawler_model.design`), so a bridge started by hand simulates the robot that
+``omnicrawler run`` and the launch file simulate.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from rclpy.logging import get_logger
+from std_srvs.srv import Trigger
+
+from crawler_bridge.registry import BackendPlugin
+from crawler_model.config import RobotParams, load_yaml
+from crawler_model.design import plant_joints
+from crawler_model.params import ParamSpec
+from crawler_model.scenario import load_scenario
+from crawler_msgs_py.names import Services
+from crawler_sim_bridge.backend import SimBackend
+
+#: Parameters of the pybullet plant (read-only: they shape the world at start).
+PLANT_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec(
+        "scenario",
+        "vertical_acrylic",
+        "pipe world: a name from config/scenarios/ or a path to a scenario YAML",
+        read_only=True,
+    ),
+    ParamSpec("physics_hz", 1000.0, "physics rate, Hz", lo=50.0, hi=10000.0, read_only=True),
+    ParamSpec("gui", False, "open the pybullet GUI (needs a display)", read_only=True),
+    ParamSpec(
+        "mu",
+        -1.0,
+        "wall friction coefficient; < 0: the scenario's value",
+        lo=-1.0,
+        hi=5.0,
+        read_only=True,
+    ),
+)
+#: Parameters of the ``sim`` backend.
+SIM_SPECS: tuple[ParamSpec, ...] = (
+    *PLANT_SPECS,
+    ParamSpec(
+        "sea",
+        "on",
+        "J2/J3 as SEAs ('on') or as the spring-only robot's passive springs ('off')",
+        read_only=True,
+        choices=("on", "off"),
+    ),
+    ParamSpec("snapshot_dir", "", "directory for snapshot PNGs ('' = the current directory)"),
+)
+
+
+def make_plant(
+    params: Mapping[str, Any], warn: Callable[[str], None] = lambda _text: None
+) -> SimBackend:
+    """The pybullet robot configured from the plant parameters (and ``sea``, default 'on').
+
+    Raises ValueError (bad scenario or value), ImportError (pybullet not installed).
+    """
+    gui = bool(params["gui"])
+    if gui and not os.environ.get("DISPLAY"):
+        warn("gui:=true but no DISPLAY: running headless")
+        gui = False
+    mu = None if params["mu"] < 0 else params["mu"]
+    scenario = load_scenario(params["scenario"])
+    joints = plant_joints(
+        RobotParams.from_yaml(), load_yaml("run.yaml")["run"], scenario, params.get("sea", "on")
+    )
+    return SimBackend(
+        scenario=scenario,
+        physics_hz=params["physics_hz"],
+        gui=gui,
+        mu=mu,
+        joints=joints,
+    )
+
+
+def _attach_snapshot(node: Any) -> None:
+    def snapshot(_request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        directory = Path(node.params["snapshot_dir"] or ".")
+        path = directory / f"snapshot_{node.now_s():010.4f}s.png"
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            node.backend.snapshot(str(path))
+        except Exception as exc:  # a render failure is reported, not raised
+            response.success, response.message = False, f"snapshot failed: {exc}"
+        else:
+            response.success, response.message = True, str(path.resolve())
+        return response
+
+    node.create_service(Trigger, Services.SNAPSHOT, snapshot)
+
+
+PLUGIN = BackendPlugin(
+    specs=SIM_SPECS,
+    make=lambda params: make_plant(params, get_logger("bridge").warning),
+    attach=_attach_snapshot,
+    extra="sim",
+)
