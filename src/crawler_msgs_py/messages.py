@@ -17,6 +17,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Twist
+from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
@@ -329,14 +330,7 @@ def roll_about_axis(orientation_xyzw: Sequence[float], axis: Sequence[float]) ->
     Zero when the body's z axis lies in the plane spanned by the pipe axis and world z (or world
     x for a vertical pipe); positive counter-clockwise about ``axis``.
     """
-    x, y, z, w = orientation_xyzw
-    rot = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    rot = Rotation.from_quat(orientation_xyzw).as_matrix()
     a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
     up = np.array([0.0, 0.0, 1.0]) if abs(a[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
     ref = up - a * (up @ a)

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 import pybullet
+from scipy.spatial.transform import Rotation
 
 from crawler_model import statics
 from crawler_model.config import RobotParams, load_yaml
@@ -93,37 +94,6 @@ class JointSetup:
     mode: str
     preload_nm: float
     stiffness_nm_per_rad: float
-
-
-def _rotation(q: Sequence[float]) -> np.ndarray:
-    x, y, z, w = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def _quaternion(rot: np.ndarray) -> list[float]:
-    """Rotation matrix -> [x, y, z, w]."""
-    m = rot
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    n = math.sqrt(sum(v * v for v in q))
-    return [v / n for v in q]
 
 
 class SimBackend(Backend):
@@ -347,7 +317,7 @@ class SimBackend(Backend):
             self._robot = pb.loadURDF(
                 str(path),
                 self._start_position.tolist(),
-                _quaternion(self._start_frame),
+                Rotation.from_matrix(self._start_frame).as_quat().tolist(),
                 flags=pb.URDF_USE_IMPLICIT_CYLINDER,
                 physicsClientId=cid,
             )
@@ -597,7 +567,7 @@ class SimBackend(Backend):
         state = RobotState(t, position, velocity, effort)
         pos, orn = pb.getBasePositionAndOrientation(rid, physicsClientId=cid)
         lin, ang = pb.getBaseVelocity(rid, physicsClientId=cid)
-        rot = _rotation(orn)
+        rot = Rotation.from_quat(orn).as_matrix()
         lin = np.asarray(lin)
         span = t - self._last_read_t
         accel = (lin - self._last_read_v) / span if span > 0 else np.zeros(3)
@@ -702,7 +672,7 @@ class SimBackend(Backend):
         """Unit axis (forward) of each chassis in world, rows m1..m3."""
         self._require_started()
         links = pybullet.getLinkStates(self._robot, self._chassis_ids, physicsClientId=self._cid)
-        return np.array([_rotation(ls[1])[:, 2] for ls in links])
+        return np.array([Rotation.from_quat(ls[1]).as_matrix()[:, 2] for ls in links])
 
     def module_positions(self) -> np.ndarray:
         """World positions of the three chassis centres (m), rows m1..m3."""
@@ -738,7 +708,7 @@ class SimBackend(Backend):
 
         pb, cid = pybullet, self._cid
         pos, orn = pb.getBasePositionAndOrientation(self._robot, physicsClientId=cid)
-        rot = _rotation(orn)
+        rot = Rotation.from_quat(orn).as_matrix()
         target = (
             np.asarray(pos) + rot[:, 2] * (self.diameter_m - self.model.robot.module_diameter_m) / 2
         )
