@@ -20,9 +20,11 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-pydantic</exec_depend>
   <exec_depend>python3-can</exec_depend>
-  <!-- pybullet, cantools and rosbags have no apt packages: see README (pip). -->
+  <!-- cantools and rosbags have no apt packages: see README (pip). Optional, for simulation
+       and figures only (a robot's install runs without them): pybullet (pip extra [sim]) and
+       matplotlib (python3-matplotlib, pip extra [plots]). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -63,6 +63,22 @@ def test_share_holds_index_marker_manifest_config_and_launch(colcon_install):
         assert (share / "omnicrawler" / "launch" / launch.name).is_file()
 
 
+def test_every_layer_package_and_every_backend_is_installed(colcon_install):
+    from crawler_msgs_py.backend import BACKENDS, ENTRY_POINT_GROUP
+
+    cfg = configparser.ConfigParser()
+    cfg.read(ROOT / ".importlinter")
+    packages = cfg["importlinter"]["root_packages"].split()
+    assert {p.name for p in (ROOT / "src").iterdir() if p.is_dir() and "." not in p.name} >= set(
+        packages
+    )
+    site = next((colcon_install / "lib").glob("python3*/site-packages"))
+    assert [p for p in packages if not (site / p / "__init__.py").is_file()] == []
+    entry_points = configparser.ConfigParser()
+    entry_points.read(next(site.glob("omnicrawler*/entry_points.txt")))
+    assert set(entry_points[ENTRY_POINT_GROUP]) == set(BACKENDS)
+
+
 def test_package_xml_is_format_3_ament_python():
     xml = (ROOT / "package.xml").read_text()
     assert '<package format="3">' in xml
