@@ -19,7 +19,8 @@ import numpy as np
 import scipy
 
 from crawler_model.config import RobotParams
-from crawler_model.statics import PipeCase, solve, sweep
+from crawler_model.statics import PipeCase, solve
+from crawler_model.sweep import sweep
 
 
 def _median_ms(fn: Callable[[], object], repeats: int) -> float:

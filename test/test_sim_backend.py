@@ -24,7 +24,8 @@ from crawler_msgs_py.messages import (
     roll_about_axis,
 )
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, PASSIVE_JOINTS
-from crawler_sim_bridge.backend import SimBackend, SimError
+from crawler_sim_bridge.backend import SimBackend
+from crawler_sim_bridge.errors import SimError
 from crawler_sim_bridge.urdf import repo_urdf_path
 
 
@@ -89,7 +90,7 @@ def test_read_gives_every_joint_quantised_and_the_truth(sim: SimBackend) -> None
     state = sample.state
     assert state.stamp_s == pytest.approx(0.2)
     assert len(state.position) == len(ALL_JOINTS)
-    counts = sim.encoders.counts_per_rev
+    counts = sim.actuation.encoders.counts_per_rev
     ticks = state.position * counts / (2 * math.pi)
     assert np.allclose(ticks, np.round(ticks), atol=1e-6)
     # Braced in Ø75 mm: j1 = j4 = −β, j2 = j3 = +β, β = asin((D − d)/L) = 24.6°.

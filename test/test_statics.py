@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 from scipy.linalg import null_space
 
-from crawler_model import statics
+from crawler_model import equilibrium, geometry, statics
 from crawler_model.config import RobotParams, config_dir, load_yaml
-from crawler_model.statics import GeometryError, PipeCase
+from crawler_model.geometry import GeometryError
+from crawler_model.statics import PipeCase
+from crawler_model.sweep import sweep
 
 PAPER_TORQUES = (0.2359, 0.3683, 0.2760, 0.1310)
 PAPER_STIFFNESS = (0.0096, 0.0056, 0.0042, 0.0053)
@@ -26,10 +28,10 @@ def params() -> RobotParams:
 
 
 def _system(params, case, model):
-    ch = statics.chain(params, case.diameter_m)
+    ch = geometry.chain(params, case.diameter_m)
     if model == "freebody":
-        return statics.freebody_system(params, ch, statics.gravity_xy(params, case))
-    return statics.paper_system(params, ch)
+        return equilibrium.freebody_system(params, ch, statics.gravity_xy(params, case))
+    return equilibrium.paper_system(params, ch)
 
 
 # --------------------------------------------------------------------------- configuration
@@ -67,9 +69,9 @@ def test_explicit_config_path(tmp_path, params):
     ],
 )
 def test_link_angles(params, diameter, theta1, theta2):
-    t1, t2 = statics.theta_deg(params, diameter)
+    t1, t2 = geometry.theta_deg(params, diameter)
     assert (t1, t2) == pytest.approx((theta1, theta2), abs=0.01)
-    ch = statics.chain(params, diameter)
+    ch = geometry.chain(params, diameter)
     link1 = ch.joints[0] - ch.joints[1]
     link2 = ch.joints[2] - ch.joints[3]
     assert np.hypot(*link1) == pytest.approx(params.link_length_m)
@@ -115,7 +117,7 @@ def test_other_bad_input(params):
     with pytest.raises(ValueError, match="vertical-only"):
         statics.solve(params, PipeCase(0.075, 0.7, incline_deg=45.0), model="paper")
     with pytest.raises(ValueError, match="torques"):
-        statics.stiffness_from_torques(params, 0.075, (0.1, 0.2, 0.3))
+        geometry.stiffness_from_torques(params, 0.075, (0.1, 0.2, 0.3))
 
 
 # ------------------------------------------------------------------------------- LP results
@@ -147,7 +149,7 @@ def test_freebody_global_balance_independent_of_matrix(params, incline, roll):
     """The external loads of the returned solution balance as a whole (forces and moment)."""
     case = PipeCase(0.075, 0.7, incline, roll)
     r = statics.solve(params, case)
-    ch = statics.chain(params, 0.075)
+    ch = geometry.chain(params, 0.075)
     gx, gy = statics.gravity_xy(params, case)
     fx = fy = moment = 0.0
     for i in range(3):
@@ -277,23 +279,23 @@ def test_weak_drive_motors_are_reported(params):
 
 @pytest.mark.parametrize("joint", range(4))
 def test_paper_stiffness_table_from_paper_torques(params, joint):
-    k = statics.stiffness_from_torques(params, 0.075, PAPER_TORQUES)
+    k = geometry.stiffness_from_torques(params, 0.075, PAPER_TORQUES)
     assert float(f"{k[joint]:.2g}") == PAPER_STIFFNESS[joint]
 
 
 def test_windup_convention(params):
-    assert statics.windup_deg(params, 0.075) == pytest.approx(
+    assert geometry.windup_deg(params, 0.075) == pytest.approx(
         (24.62, 65.38, 65.38, 24.62), abs=0.01
     )
-    theta1 = statics.theta_deg(params, 0.075)[0]
+    theta1 = geometry.theta_deg(params, 0.075)[0]
     relaxed = dataclasses.replace(params, free_angle_deg=(90.0, 0.0, 0.0, theta1))
     with pytest.raises(GeometryError, match=r"free_angle_deg\[3\]"):
-        statics.stiffness_from_torques(relaxed, 0.075, PAPER_TORQUES)
+        geometry.stiffness_from_torques(relaxed, 0.075, PAPER_TORQUES)
 
 
 def test_stiffness_of_a_solution_is_torque_over_windup(params):
     r = statics.solve(params, PipeCase(0.08, 0.6))
-    windup = statics.windup_deg(params, 0.08)
+    windup = geometry.windup_deg(params, 0.08)
     assert r.stiffness_nm_per_deg == pytest.approx(
         [t / w for t, w in zip(r.torque_nm, windup, strict=True)]
     )
@@ -305,7 +307,7 @@ def test_stiffness_of_a_solution_is_torque_over_windup(params):
 @pytest.mark.parametrize("model", statics.MODELS)
 def test_sweep_matches_single_solves(params, model):
     diameters, mus = (0.07, 0.09), (0.02, 0.5, 0.8)
-    sw = statics.sweep(params, diameters, mus, model, margin=1.2)
+    sw = sweep(params, diameters, mus, model, margin=1.2)
     assert sw.torque_nm.shape == (2, 3, 4) and sw.feasible.shape == (2, 3)
     for i, d in enumerate(diameters):
         for k, mu in enumerate(mus):
@@ -322,9 +324,9 @@ def test_sweep_matches_single_solves(params, model):
 
 def test_sweep_rejects_bad_points(params):
     with pytest.raises(GeometryError, match="diameter_m"):
-        statics.sweep(params, (0.07, 0.2), (0.5,))
+        sweep(params, (0.07, 0.2), (0.5,))
     with pytest.raises(GeometryError, match="mu"):
-        statics.sweep(params, (0.07,), (0.5, 0.0))
+        sweep(params, (0.07,), (0.5, 0.0))
 
 
 def _solution_space(a, b):
@@ -334,8 +336,10 @@ def _solution_space(a, b):
 def test_two_typo_fixes_turn_the_printed_rows_into_a_centre_contact_free_body(params):
     """Row-space check: eliminate the joint reactions of the free-body system with one normal
     force at each module's centre (N_top = N_bot); the printed rows match only with both fixes."""
-    ch = statics.chain(params, 0.075)
-    fa, fb = statics.freebody_system(params, ch, statics.gravity_xy(params, PipeCase(0.075, 1.0)))
+    ch = geometry.chain(params, 0.075)
+    fa, fb = equilibrium.freebody_system(
+        params, ch, statics.gravity_xy(params, PipeCase(0.075, 1.0))
+    )
     centre = np.hstack([fa[:, :3], 0.5 * (fa[:, 3:9:2] + fa[:, 4:9:2]), fa[:, 9:13]])
     left_null = null_space(fa[:, 13:].T)  # eliminates R1..R4
     reduced = _solution_space(left_null.T @ centre, left_null.T @ fb)
@@ -344,7 +348,7 @@ def test_two_typo_fixes_turn_the_printed_rows_into_a_centre_contact_free_body(pa
         stacked = np.vstack([reduced, rows])
         return np.linalg.matrix_rank(stacked, tol=1e-10) == np.linalg.matrix_rank(rows, tol=1e-10)
 
-    a, b = statics.paper_system(params, ch)
+    a, b = equilibrium.paper_system(params, ch)
     mj2 = a.copy(), b.copy()
     mj2[0][3, 0] *= -1  # typo 2: the cos θ1 terms of MJ2 (F1 and the weights on the right)
     mj2[1][3] *= -1

@@ -1,7 +1,8 @@
 """The bridge node: exposes any :class:`~crawler_msgs_py.backend.Backend` on the contract topics.
 
-Thin by design: the decisions live in :mod:`crawler_bridge.logic`; this node converts
-messages and parameters, owns the backend's start/stop, and drives the step loop:
+Thin by design: the decisions live in :mod:`crawler_bridge.logic`, the publishers in
+:mod:`crawler_bridge.publishers`, its own statuses in :mod:`crawler_bridge.diagnostics`; this node
+converts messages and parameters, owns the backend's start/stop, and drives the step loop:
 
     write(gated command) → advance(1 / publish_rate_hz) → read() → publish
 
@@ -21,18 +22,12 @@ from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
-from crawler_bridge.logic import (
-    STREAMS,
-    CommandGate,
-    Decision,
-    Lockstep,
-    Pacer,
-    StreamStatus,
-)
+from crawler_bridge.diagnostics import BridgeDiagnostics
+from crawler_bridge.logic import STREAMS, CommandGate, Decision, Lockstep, Pacer
+from crawler_bridge.publishers import BridgePublishers
 from crawler_bridge.registry import BackendFactory, load_plugin, registered_backends
 from crawler_control.params import declare
 from crawler_model.params import ParamSpec
@@ -40,11 +35,9 @@ from crawler_msgs_py.backend import BACKENDS, Backend, BackendSample
 from crawler_msgs_py.errors import MalformedMessageError
 from crawler_msgs_py.messages import (
     Diagnostic,
-    Level,
     ModuleCommand,
     SeaCommand,
     diagnostic_array,
-    s_to_stamp,
     stamp_to_s,
 )
 from crawler_msgs_py.names import Services, Topics
@@ -175,8 +168,6 @@ class BridgeNode(Node):
         self._gate = CommandGate(self.params["command_timeout_s"], self.backend.initial_command())
         self._pacer = Pacer(self.params["real_time_factor"])
         self._lockstep = self._make_lockstep(self.params)
-        self._malformed = dict.fromkeys(STREAMS, 0)
-        self._backend_errors = 0
         self.cycles = 0
         self._end_time_s: float | None = None
         self._paused = paused
@@ -184,7 +175,7 @@ class BridgeNode(Node):
         self.on_end: Callable[[], None] | None = None
         self.ended_wall_s: float | None = None
 
-        self._pubs: dict[str, Any] = {}
+        self._outputs = BridgePublishers(self)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         for stream, cls in _COMMAND_TYPES.items():
             spec = TOPICS[stream]
@@ -199,15 +190,11 @@ class BridgeNode(Node):
         self.create_service(SetBool, Services.ENABLE, self._on_enable)
 
         self.backend.start()
-        self._diag_levels: dict[str, Level] = {}
-        self._diag_wall_s = -1e9
         self._next_diag_backend_s = self.backend.now_s() + _DIAG_CHECK_BACKEND_S
-        self._rate_mark = (time.monotonic(), self.backend.now_s(), 0)
-        self._seen_malformed = dict(self._malformed)
-        self._seen_backend_errors = 0
+        self._health = BridgeDiagnostics(time.monotonic(), self.backend.now_s())
         self._publish_description()
         sample = self.backend.read()
-        self._create_publishers(sample)
+        self._outputs.create(sample, self.backend.simulated)
         if not paused:
             self._publish_sample(sample)
         self._step_timer = self._fallback_timer = None
@@ -278,7 +265,7 @@ class BridgeNode(Node):
         try:
             command = cls.from_msg(msg)
         except MalformedMessageError as exc:
-            self._malformed[stream] += 1
+            self._health.malformed[stream] += 1
             self.get_logger().warning(f"ignored malformed {stream}: {exc}", throttle_duration_sec=5)
             self._check_diagnostics()
             return
@@ -310,7 +297,7 @@ class BridgeNode(Node):
         try:
             hook(value)
         except Exception as exc:
-            self._backend_errors += 1
+            self._health.backend_errors += 1
             self.get_logger().error(
                 f"backend {hook.__name__}({value}) failed: {exc!r}", throttle_duration_sec=5
             )
@@ -392,7 +379,7 @@ class BridgeNode(Node):
             self.backend.advance(self._dt_s)
             sample = self.backend.read()
         except Exception as exc:  # a failing backend must not take the node down
-            self._backend_errors += 1
+            self._health.backend_errors += 1
             self.get_logger().error(
                 f"backend error: {exc!r}\n{traceback.format_exc()}", throttle_duration_sec=5
             )
@@ -412,47 +399,9 @@ class BridgeNode(Node):
         if sample.state.stamp_s >= self._next_diag_backend_s - 1e-9:
             self._next_diag_backend_s = sample.state.stamp_s + _DIAG_CHECK_BACKEND_S
 
-    def _publisher(self, topic: str) -> Any:
-        pub = self._pubs.get(topic)
-        if pub is None:
-            spec = TOPICS[topic]
-            pub = self._pubs[topic] = self.create_publisher(spec.msg_type, spec.name, spec.qos)
-        return pub
-
-    def _create_publishers(self, sample: BackendSample) -> None:
-        """Publishers of every topic this backend feeds, created before the first publication
-        so that subscribers can match them in time."""
-        optional = (
-            (Topics.CLOCK, self.backend.simulated),
-            (Topics.IMU, sample.imu is not None),
-            (Topics.GROUND_TRUTH_POSE, sample.pose is not None),
-            (Topics.GROUND_TRUTH_CONTACTS, sample.contacts is not None),
-        )
-        for topic in (Topics.JOINT_STATES, Topics.DIAGNOSTICS):
-            self._publisher(topic)
-        for topic, present in optional:
-            if present:
-                self._publisher(topic)
-
-    def _publish(self, topic: str, msg: Any) -> None:
-        pub = self._pubs.get(topic) or self._publisher(topic)
-        try:
-            pub.publish(msg)
-        except Exception:
-            if self.context.ok():
-                raise
-            # The context was shut down (SIGINT) while this callback ran: drop the message.
-
     def _publish_sample(self, sample: BackendSample) -> None:
-        if self.backend.simulated:
-            self._publish(Topics.CLOCK, ClockMsg(clock=s_to_stamp(self.backend.now_s())))
-        self._publish(Topics.JOINT_STATES, sample.state.to_msg())
-        if sample.imu is not None:
-            self._publish(Topics.IMU, sample.imu.to_msg())
-        if sample.pose is not None:
-            self._publish(Topics.GROUND_TRUTH_POSE, sample.pose.to_msg())
-        if sample.contacts is not None:
-            self._publish(Topics.GROUND_TRUTH_CONTACTS, sample.contacts.to_msg())
+        clock_s = self.backend.now_s() if self.backend.simulated else None
+        self._outputs.publish_sample(sample, clock_s)
         if self._lockstep is not None:
             self._lockstep.published(sample.state.stamp_s, time.monotonic())
 
@@ -460,7 +409,7 @@ class BridgeNode(Node):
         describe = getattr(self.backend, "robot_description", None)
         urdf = describe() if callable(describe) else None
         if urdf:
-            self._publish(Topics.ROBOT_DESCRIPTION, String(data=urdf))
+            self._outputs.publish(Topics.ROBOT_DESCRIPTION, String(data=urdf))
 
     def _log_events(self) -> None:
         for event in self._gate.drain_events():
@@ -470,86 +419,28 @@ class BridgeNode(Node):
 
     def diagnostics(self) -> list[Diagnostic]:
         """This bridge's own statuses followed by the backend's."""
-        prefix = f"omnicrawler/{self.get_name()}: "
-        now = self.backend.now_s()
-        gate = self._gate
-
-        values: dict[str, str] = {}
-        for stream in STREAMS:
-            values[f"{stream}.status"] = gate.status(stream).value
-            values[f"{stream}.age_s"] = f"{gate.age_s(stream, now):.3f}"
-            values[f"{stream}.timeouts"] = str(gate.timeouts(stream))
-        timed_out = [s for s in STREAMS if gate.status(s) is StreamStatus.TIMED_OUT]
-        watchdog = Diagnostic(
-            prefix + "watchdog",
-            Level.WARN if timed_out else Level.OK,
-            f"no commands on {timed_out}: actuators zeroed" if timed_out else "commands fresh",
-            values | {"command_timeout_s": str(gate.timeout_s)},
+        own = self._health.statuses(
+            f"omnicrawler/{self.get_name()}: ",
+            self._gate,
+            self._lockstep,
+            self._pacer,
+            self.params,
+            self.cycles,
+            self.backend.now_s(),
+            time.monotonic(),
         )
-
-        if gate.e_stop:
-            safety = (Level.ERROR, "e-stop latched: safe state")
-        elif not gate.enabled:
-            safety = (Level.WARN, "disarmed: safe state")
-        else:
-            safety = (Level.OK, "armed")
-        safety_status = Diagnostic(prefix + "safety", *safety)
-
-        new_bad = {s: self._malformed[s] - self._seen_malformed[s] for s in STREAMS}
-        bad = {s: n for s, n in new_bad.items() if n}
-        inputs = Diagnostic(
-            prefix + "inputs",
-            Level.WARN if bad else Level.OK,
-            f"malformed messages ignored: {bad}" if bad else "no malformed messages",
-            {f"{s}.malformed": str(self._malformed[s]) for s in STREAMS},
-        )
-
-        wall = time.monotonic()
-        mark_wall, mark_sim, mark_cycles = self._rate_mark
-        elapsed = max(wall - mark_wall, 1e-9)
-        new_errors = self._backend_errors - self._seen_backend_errors
-        loop_values = {
-            "mode": self.params["mode"],
-            "backend_time_s": f"{now:.4f}",
-            "cycles": str(self.cycles),
-            "cycle_rate_hz": f"{(self.cycles - mark_cycles) / elapsed:.1f}",
-            "real_time_factor": f"{(now - mark_sim) / elapsed:.3f}",
-            "target_real_time_factor": str(self.params["real_time_factor"]),
-            "pacer_overruns": str(self._pacer.overruns),
-            "backend_errors": str(self._backend_errors),
-        }
-        loop_level, loop_msg = Level.OK, "stepping"
-        if new_errors:
-            loop_level, loop_msg = Level.ERROR, f"{new_errors} backend error(s): see the log"
-        if self._lockstep is not None:
-            lock = self._lockstep
-            loop_values |= {
-                "lockstep_stalls": str(lock.stalls),
-                "lockstep_awaited": ",".join(lock.awaited),
-                "lockstep_absent": ",".join(sorted(lock.absent)),
-            }
-            if lock.absent and loop_level is Level.OK:
-                loop_level = Level.WARN
-                loop_msg = f"lockstep: {sorted(lock.absent)} stopped answering; not awaited"
-        loop = Diagnostic(prefix + "loop", loop_level, loop_msg, loop_values)
-        return [watchdog, safety_status, inputs, loop, *self.backend.diagnostics()]
+        return [*own, *self.backend.diagnostics()]
 
     def _check_diagnostics(self) -> None:
         """Publish /diagnostics when a level changed or the period has passed."""
         if self._stopped:
             return
         entries = self.diagnostics()
-        levels = {e.name: e.level for e in entries}
         wall = time.monotonic()
-        if levels == self._diag_levels and wall - self._diag_wall_s < (
-            1.0 / self.params["diagnostics_rate_hz"]
-        ):
+        if not self._health.due(entries, wall, self.params["diagnostics_rate_hz"]):
             return
-        self._publish(Topics.DIAGNOSTICS, diagnostic_array(self.backend.now_s(), entries))
-        self._diag_levels, self._diag_wall_s = levels, wall
-        self._rate_mark = (wall, self.backend.now_s(), self.cycles)
-        self._seen_malformed = dict(self._malformed)
-        self._seen_backend_errors = self._backend_errors
+        self._outputs.publish(Topics.DIAGNOSTICS, diagnostic_array(self.backend.now_s(), entries))
+        self._health.published(entries, wall, self.backend.now_s(), self.cycles)
 
     # -- teardown -----------------------------------------------------------------------------
 

@@ -8,7 +8,7 @@ at the nominal radius (the polygon's inradius), so a module touching a facet cen
 diameter. Branches (T-junctions) are separate paths; wall pieces of one pipe whose inner face lies
 inside the other pipe are left out, which opens the junction.
 
-Geometry helpers are pure numpy; only `build_pipe` talks to pybullet.
+Pure numpy: `crawler_sim_bridge.world` turns the pieces into pybullet bodies.
 """
 
 from __future__ import annotations
@@ -21,7 +21,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
-def _unit(v: Sequence[float], what: str) -> np.ndarray:
+def unit(v: Sequence[float], what: str) -> np.ndarray:
+    """``v`` scaled to length 1.
+
+    Raises:
+        ValueError: ``v`` is not a non-zero finite 3-vector (the message starts with ``what``).
+    """
     a = np.asarray(v, dtype=float)
     n = float(np.linalg.norm(a))
     if a.shape != (3,) or not math.isfinite(n) or n < 1e-9:
@@ -126,7 +131,7 @@ class PipePath:
             ``toward`` is parallel to the pipe.
         """
         point = np.asarray(start, dtype=float)
-        tangent = _unit(direction, f"{name}.direction")
+        tangent = unit(direction, f"{name}.direction")
         normal = perpendicular(tangent)
         diameter = _positive(diameter_m, f"{name}.diameter_m")
         s = 0.0
@@ -151,7 +156,7 @@ class PipePath:
             elif kind == "bend":
                 angle = math.radians(_positive(spec.get("angle_deg"), f"{what}.bend.angle_deg"))
                 radius = _positive(spec.get("radius_m"), f"{what}.bend.radius_m")
-                toward = _unit(spec.get("toward", [0, 0, 0]), f"{what}.bend.toward")
+                toward = unit(spec.get("toward", [0, 0, 0]), f"{what}.bend.toward")
                 toward = toward - tangent * (toward @ tangent)
                 if np.linalg.norm(toward) < 1e-6:
                     raise ValueError(f"{what}.bend.toward: must not be parallel to the pipe")
@@ -319,12 +324,6 @@ def ring_pieces(
     return out
 
 
-# Two windings of the 6 quads of a piece (vertex index = 4·station + 2·angle + outer).
-_QUADS = ((0, 4, 6, 2), (1, 3, 7, 5), (0, 1, 5, 4), (2, 6, 7, 3), (0, 2, 3, 1), (4, 5, 7, 6))
-_TRIANGLES = [i for q in _QUADS for i in (q[0], q[1], q[2], q[0], q[2], q[3])]
-_TRIANGLES += [i for q in _QUADS for i in (q[2], q[1], q[0], q[3], q[2], q[0])]
-
-
 def plan_world(
     paths: Sequence[PipePath],
     facets: int,
@@ -350,61 +349,3 @@ def plan_world(
         stations = path.stations(bend_segment_deg, refine)
         world.pieces.extend(ring_pieces(stations, facets, thickness_m, others))
     return world
-
-
-def build_pipe(client, world: PipeWorld, friction: float) -> list[int]:
-    """Create one static collision body per piece (no visual shape: pybullet steps about twice
-    as fast without them, see `add_pipe_visuals`); returns the body ids (also in ``world``).
-
-    Raises:
-        RuntimeError: pybullet refused a shape or a body.
-    """
-    p = client
-    ids = []
-    for piece in world.pieces:
-        center = piece.vertices.mean(axis=0)
-        col = p.createCollisionShape(p.GEOM_MESH, vertices=(piece.vertices - center).tolist())
-        if col < 0:
-            raise RuntimeError("pybullet refused a pipe wall piece")
-        body = p.createMultiBody(
-            baseMass=0.0,
-            baseCollisionShapeIndex=col,
-            basePosition=center.tolist(),
-            useMaximalCoordinates=True,
-        )
-        if body < 0:
-            raise RuntimeError("pybullet refused a pipe wall body")
-        p.changeDynamics(body, -1, lateralFriction=friction, restitution=0.0)
-        ids.append(body)
-    if len(ids) != len(world.pieces):
-        raise RuntimeError(f"built {len(ids)} pipe bodies for {len(world.pieces)} pieces")
-    world.body_ids = ids
-    return ids
-
-
-def add_pipe_visuals(
-    client,
-    world: PipeWorld,
-    cutaway: Sequence[float] | None = None,
-    rgba: Sequence[float] = (0.62, 0.72, 0.80, 1.0),
-) -> list[int]:
-    """Visual-only bodies for the wall pieces (for rendering); remove them when done.
-
-    ``cutaway``: a world direction (toward the camera); pieces facing it are left out so the
-    camera sees into the pipe.
-    """
-    p = client
-    view = None if cutaway is None else _unit(cutaway, "cutaway")
-    ids = []
-    for piece in world.pieces:
-        if view is not None and piece.outward @ view > 0.2:
-            continue
-        center = piece.vertices.mean(axis=0)
-        vis = p.createVisualShape(
-            p.GEOM_MESH,
-            vertices=(piece.vertices - center).tolist(),
-            indices=_TRIANGLES,
-            rgbaColor=list(rgba),
-        )
-        ids.append(p.createMultiBody(0.0, -1, vis, center.tolist(), useMaximalCoordinates=True))
-    return ids
