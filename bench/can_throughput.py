@@ -19,9 +19,10 @@ import uuid
 
 import can
 
-from crawler_hw_bridge.backend import CanBackend, CanConfig
+from crawler_hw_bridge.backend import CanBackend
 from crawler_hw_bridge.bus import CanBus
 from crawler_hw_bridge.codec import Codec, bus_load, schedule
+from crawler_hw_bridge.config import CanConfig
 
 TARGET_FPS = 5000.0
 

@@ -66,8 +66,9 @@ class Rig:
 
         import can
 
-        from crawler_hw_bridge.backend import CanBackend, CanConfig
+        from crawler_hw_bridge.backend import CanBackend
         from crawler_hw_bridge.codec import Codec
+        from crawler_hw_bridge.config import CanConfig
         from crawler_hw_bridge.emulator import FirmwareEmulator
 
         self.plant = EchoPlant()

@@ -16,8 +16,8 @@ from crawler_bringup.run import execute
 from crawler_control.sea_control import scheduled_setpoints
 from crawler_model.config import RobotParams, load_yaml
 from crawler_model.design import plant_joints, spring_joints
+from crawler_model.geometry import windup_deg
 from crawler_model.scenario import load_scenario
-from crawler_model.statics import windup_deg
 from crawler_msgs_py.names import ALL_JOINTS, PASSIVE_JOINTS, Topics
 
 RATE = {"physics_hz": 240.0, "rate_hz": 240.0}

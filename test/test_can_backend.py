@@ -13,8 +13,8 @@ import pytest
 from can_rig import Rig
 from crawler_hw_bridge.bus import BusHealth
 from crawler_hw_bridge.codec import BoardState, ConfigKey, Decoded, Fault
-from crawler_hw_bridge.emulator import EmulatedBoard
 from crawler_hw_bridge.errors import CanTimeoutError
+from crawler_hw_bridge.firmware import EmulatedBoard
 from crawler_hw_bridge.wiring import BOARDS, torque_constants
 from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaCommand
 from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS

@@ -1,5 +1,5 @@
-"""The bridge node on the CAN backends: parameters, e-stop topic and enable service reach the boards, SIGINT sends
-the e-stop frame, a CAN error at start is one line and exit code 1."""
+"""The bridge node on the CAN backends: parameters, e-stop topic and enable service reach the
+boards, SIGINT sends the e-stop frame, a CAN error at start is one line and exit code 1."""
 
 import os
 import signal
@@ -11,9 +11,9 @@ from pathlib import Path
 import can
 import pytest
 
-from crawler_hw_bridge.backend import CanConfig, can_specs
 from crawler_hw_bridge.canlog import replay
 from crawler_hw_bridge.codec import BoardState
+from crawler_hw_bridge.config import CAN_SPECS, CanConfig
 from crawler_model.config import load_yaml
 
 ROOT = Path(__file__).parents[1]
@@ -22,7 +22,7 @@ BRIDGE = [sys.executable, "-m", "crawler_bridge.main"]
 
 def test_every_can_parameter_is_in_the_yaml_the_spec_table_and_the_docs():
     yaml_params = load_yaml("bridge.yaml")["bridge"]["ros__parameters"]
-    specs = {s.name: s for s in can_specs()}
+    specs = {s.name: s for s in CAN_SPECS}
     assert set(specs) == set(CanConfig.__dataclass_fields__)
     docs = (ROOT / "docs" / "interfaces.md").read_text()
     section = docs[docs.index("### Backends `can` and `can-emulated`") :]

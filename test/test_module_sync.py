@@ -1,6 +1,7 @@
 """Pure tests of the module synchronisation (crawler_control.module_sync) on a kinematic plant."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -9,11 +10,11 @@ from crawler_control.module_sync import (
     CrossCoupledSync,
     ModuleSync,
     ModuleSyncConfig,
-    SlipConfig,
     SyncGains,
     TractionMonitor,
     roll_joint_per_body_rate,
 )
+from crawler_model.config import RobotParams
 from crawler_msgs_py.messages import BodyCommand, ModuleCommand, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, ROLL_JOINTS
 
@@ -23,8 +24,15 @@ DRIVE = [ALL_JOINTS.index(j) for j in DRIVE_JOINTS]
 ROLL = [ALL_JOINTS.index(j) for j in ROLL_JOINTS]
 
 
+#: The node's defaults for the robot of robot.yaml, without the weight feed-forward and with
+#: equal load shares unless a test sets them.
+BASE = ModuleSyncConfig.from_params(
+    {"load.feedforward_fraction": 0.0, "load.share": [1.0, 1.0, 1.0]}, RobotParams.from_yaml()
+)
+
+
 def config(**kw):
-    return ModuleSyncConfig(sprocket_radius_m=R, module_diameter_m=0.05, **kw)
+    return replace(BASE, sprocket_radius_m=R, module_diameter_m=0.05, **kw)
 
 
 class Plant:
@@ -160,7 +168,7 @@ def test_roll_joints_synchronised():
 
 
 def monitor_run(efforts, speeds, seconds, monitor=None):
-    monitor = monitor or TractionMonitor(SlipConfig())
+    monitor = monitor or TractionMonitor(BASE.slip)
     mask = None
     for _ in range(round(seconds / DT)):
         mask = monitor.update(np.array(efforts), np.array(speeds), DT)
@@ -206,7 +214,7 @@ def test_traction_recovers_with_hysteresis():
     ],
 )
 def test_traction_verdict_relative_to_load_share(share, efforts, expected):
-    monitor = TractionMonitor(SlipConfig())
+    monitor = TractionMonitor(BASE.slip)
     for _ in range(round(0.2 / DT)):
         mask = monitor.update(np.array(efforts), np.array([4.0, 4.0, 4.0]), DT, np.array(share))
     assert mask.tolist() == expected
@@ -407,7 +415,7 @@ def test_repeated_sample_repeats_last_command():
 
 
 def test_cross_coupled_sync_single_active_axis():
-    sync = CrossCoupledSync(3, SyncGains())
+    sync = CrossCoupledSync(3, BASE.drive)
     sync.reset(np.zeros(3))
     rates = sync.update(1.0, np.zeros(3), np.array([False, True, False]), 0.01)
     assert rates.shape == (3,)
@@ -425,3 +433,15 @@ def test_cross_coupled_sync_single_active_axis():
 def test_bad_config_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match):
         config(**kwargs)
+
+
+def test_from_params_takes_the_robot_and_refuses_bad_values():
+    robot = RobotParams.from_yaml()
+    cfg = ModuleSyncConfig.from_params({"load.incline_deg": 30.0}, robot)
+    assert cfg.load_n == pytest.approx(0.5 * robot.total_weight_n)
+    assert cfg.load_share == (1.0, 2.0, 1.0)  # module_sync.yaml: m2 pressed by both links
+    assert cfg.max_roll_speed_radps == robot.roll_no_load_speed_radps
+    with pytest.raises(ValueError, match="hysteresis"):
+        ModuleSyncConfig.from_params({"slip.recover_ratio": 0.1}, robot)
+    with pytest.raises(ValueError, match=r"drive\.k_track: -1\.0 is below"):
+        ModuleSyncConfig.from_params({"drive.k_track": -1.0}, robot)

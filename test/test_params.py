@@ -1,11 +1,13 @@
 """Parameter tables: pure checks, and the rclpy declaration with descriptors and validation."""
 
 import math
+from dataclasses import dataclass
 
 import pytest
 from rclpy.parameter import Parameter
 
 from crawler_control.params import ParamSpec, check_all, declare
+from crawler_model.params import defaults, from_fields, resolve
 
 SPECS = (
     ParamSpec("timeout_s", 0.2, "command watchdog, s", lo=0.01, hi=5.0),
@@ -36,6 +38,23 @@ SPECS = (
 )
 def test_check_table(values, reason):
     assert check_all(SPECS, values) == ([] if reason is None else [reason])
+
+
+def test_resolve_fills_in_the_defaults_and_checks_every_value():
+    assert resolve(SPECS) == defaults(SPECS)
+    assert resolve(SPECS, {"rate_hz": 50}) == {**defaults(SPECS), "rate_hz": 50}
+    with pytest.raises(ValueError, match=r"^invalid parameters: timeout_s: 9\.0 is above .*; nope"):
+        resolve(SPECS, {"timeout_s": 9.0, "nope": 1})
+
+
+def test_from_fields_builds_a_config_named_like_its_parameters():
+    @dataclass(frozen=True)
+    class Loop:
+        timeout_s: float
+        rate_hz: int
+
+    assert from_fields(Loop, resolve(SPECS)) == Loop(0.2, 100)
+    assert from_fields(Loop, {"x.timeout_s": 1.0, "x.rate_hz": 5}, "x.") == Loop(1.0, 5)
 
 
 def test_declare_describes_and_validates(ros_context):

@@ -1,6 +1,7 @@
 """Pure tests of the roll alignment (crawler_control.roll_alignment) on a lagging roll plant."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -17,6 +18,11 @@ from crawler_msgs_py.messages import ImuState
 DT = 0.004
 VERTICAL = (0.0, 0.0, 1.0)
 HORIZONTAL = (1.0, 0.0, 0.0)
+DEFAULT = RollAlignmentConfig.from_params()  # the node's defaults (roll_alignment.yaml)
+
+
+def about(axis, **kw):
+    return replace(DEFAULT, pipe_axis=axis, **kw)
 
 
 def body_rotation(axis, roll_rad, backwards=False):
@@ -54,7 +60,7 @@ class RollPlant:
 
 
 def align(plant, target_rad, seconds=20.0, config=None):
-    core = RollAlignment(config or RollAlignmentConfig(pipe_axis=plant.axis))
+    core = RollAlignment(config or about(plant.axis))
     core.engage(target_rad)
     trace, published = [], []
     for _ in range(round(seconds / DT)):
@@ -110,7 +116,7 @@ def test_robot_facing_down_the_axis_flips_output_sign():
 
 
 def test_rate_and_acceleration_limits():
-    cfg = RollAlignmentConfig(pipe_axis=VERTICAL, max_rate_radps=0.3, max_accel_radps2=0.5)
+    cfg = about(VERTICAL, max_rate_radps=0.3, max_accel_radps2=0.5)
     plant = RollPlant(VERTICAL)
     _, _, published = align(plant, math.radians(90.0), config=cfg)
     rates = np.array(published)
@@ -122,7 +128,7 @@ def test_rate_and_acceleration_limits():
 def test_done_needs_settling():
     plant = RollPlant(VERTICAL, math.radians(90.0))
     plant.rate = 0.5  # passing the target fast: not done
-    core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL))
+    core = RollAlignment(about(VERTICAL))
     core.engage(math.radians(90.0))
     core.update(plant.imu(), plant.t)
     assert core.phase is Phase.ALIGNING
@@ -130,7 +136,7 @@ def test_done_needs_settling():
 
 def test_cancel_hands_back_once():
     plant = RollPlant(VERTICAL)
-    core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL))
+    core = RollAlignment(about(VERTICAL))
     core.engage(math.radians(90.0))
     for _ in range(50):
         out = core.update(plant.imu(), plant.t)
@@ -147,7 +153,7 @@ def test_cancel_hands_back_once():
 
 def test_idle_publishes_nothing():
     plant = RollPlant(VERTICAL)
-    core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL))
+    core = RollAlignment(about(VERTICAL))
     assert core.update(plant.imu(), 0.0).rate_radps is None
     assert core.tick(1.0) is None
 
@@ -162,7 +168,7 @@ def test_idle_publishes_nothing():
     ],
 )
 def test_abort_reasons(event, reason):
-    cfg = RollAlignmentConfig(pipe_axis=VERTICAL, imu_timeout_s=0.1, timeout_s=1.0)
+    cfg = about(VERTICAL, imu_timeout_s=0.1, timeout_s=1.0)
     core = RollAlignment(cfg)
     plant = RollPlant(VERTICAL)
     core.engage(math.radians(90.0))
@@ -188,7 +194,7 @@ def test_abort_reasons(event, reason):
 
 def test_repeated_imu_sample_does_not_integrate():
     plant = RollPlant(VERTICAL)
-    core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL))
+    core = RollAlignment(about(VERTICAL))
     core.engage(math.radians(90.0))
     core.update(plant.imu(), 0.0)
     plant.t += DT
@@ -216,17 +222,17 @@ def test_re_engage_restarts():
 )
 def test_bad_config_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        RollAlignmentConfig(**kwargs)
+        replace(DEFAULT, **kwargs)
 
 
 def test_engage_rejects_non_finite_target():
     with pytest.raises(ValueError, match="finite"):
-        RollAlignment(RollAlignmentConfig()).engage(math.nan)
+        RollAlignment(DEFAULT).engage(math.nan)
 
 
 def test_timeout_counts_from_first_imu_sample():
     """A target latched before the IMU (or the sim clock) is up waits without publishing."""
-    core = RollAlignment(RollAlignmentConfig(pipe_axis=VERTICAL, timeout_s=30.0))
+    core = RollAlignment(about(VERTICAL, timeout_s=30.0))
     core.engage(math.radians(90.0))
     assert core.tick(1000.0) is None
     assert core.phase is Phase.ALIGNING
@@ -243,3 +249,12 @@ def test_timeout_counts_from_first_imu_sample():
         core.update(plant.imu(), plant.t)
     assert "timeout_s" in core.reason
     assert plant.t == pytest.approx(1030.0, abs=0.06)
+
+
+def test_from_params_defaults_and_refusals():
+    assert DEFAULT.pipe_axis == VERTICAL and DEFAULT.tolerance_rad == 0.01745
+    assert RollAlignmentConfig.from_params({"pipe_axis": [1, 0, 0]}).pipe_axis == HORIZONTAL
+    with pytest.raises(ValueError, match="3 values"):
+        RollAlignmentConfig.from_params({"pipe_axis": [1.0, 0.0]})
+    with pytest.raises(ValueError, match=r"k_p: 30\.0 is above the maximum"):
+        RollAlignmentConfig.from_params({"k_p": 30.0})

@@ -7,6 +7,7 @@ differences over a window, like the bridge reports them. Numbers come from confi
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,10 +15,9 @@ import pytest
 from crawler_control.sea_control import (
     SeaAxis,
     SeaConfig,
-    SeaGains,
-    SeaLimits,
     SeaTorqueController,
     scheduled_setpoints,
+    sea_specs,
 )
 from crawler_model.config import RobotParams, load_yaml
 from crawler_model.statics import PipeCase, solve
@@ -90,9 +90,23 @@ class SeaPlant:
         return RobotState(self.t, pos, vel, effort)
 
 
+#: The node's defaults for the robot of robot.yaml (k_s, setpoint slew k_s x no-load speed, ...).
+DEFAULT = SeaConfig.from_params({}, RobotParams.from_yaml())
+
+
 def config(**limits):
-    base = {"setpoint_rate_nm_per_s": K_S * OMEGA_MAX}
-    return SeaConfig(K_S, limits=SeaLimits(**{**base, **limits}))
+    return replace(DEFAULT, limits=replace(DEFAULT.limits, **limits))
+
+
+def test_defaults_come_from_robot_yaml():
+    assert DEFAULT.stiffness_nm_per_rad == K_S
+    assert DEFAULT.limits.setpoint_rate_nm_per_s == pytest.approx(K_S * OMEGA_MAX)
+    assert DEFAULT.limits.max_motor_torque_nm == SEA["saturation_torque_nm"]
+    assert DEFAULT.limits.torque_limit_nm == ROBOT["springs"]["joint_torque_limit_nm"]
+    assert DEFAULT.limits.deflection_limit_rad == pytest.approx(0.9 * SEA["deflection_limit_rad"])
+    assert {s.name for s in sea_specs(RobotParams.from_yaml())} >= {"k_p", "schedule.model"}
+    with pytest.raises(ValueError, match="expected 2 values"):
+        SeaConfig.from_params({"deflection_offset_rad": [0.0]}, RobotParams.from_yaml())
 
 
 def settle(ctrl, plant, setpoint, seconds):
@@ -157,8 +171,8 @@ def test_feedforward_removes_proportional_droop():
     feed-forward the P loop droops by 1/(1 + k_p)."""
 
     def final(k_ff):
-        gains = SeaGains(k_p=5.0, k_i=0.0, k_d=0.5, k_ff=k_ff)
-        ctrl = SeaTorqueController(SeaConfig(K_S, gains=gains, limits=SeaLimits()))
+        gains = replace(DEFAULT.gains, k_p=5.0, k_i=0.0, k_d=0.5, k_ff=k_ff)
+        ctrl = SeaTorqueController(replace(DEFAULT, gains=gains))
         plant = SeaPlant(friction=0.0)
         trace, _ = settle(ctrl, plant, [0.2, 0.2], 1.0)
         return trace[-200:, 0].mean()
@@ -203,7 +217,7 @@ def test_setpoint_rate_limit():
 def test_anti_windup_limits_overshoot_after_saturation():
     """Setpoint the motor cannot reach (stiction far above the stall torque) for 1 s, then a
     reachable one once the motor frees: the integral must not have wound up."""
-    axis = SeaAxis(SeaGains(), SeaLimits(max_motor_torque_nm=1.0))
+    axis = SeaAxis(DEFAULT.gains, replace(DEFAULT.limits, max_motor_torque_nm=1.0))
     axis.reset(0.0)
     for _ in range(1000):  # stuck at 0 Nm with the setpoint 2 Nm away
         u = axis.update(2.0, 0.0, 0.0, DT)
@@ -254,7 +268,7 @@ def test_reset_fault_refused_outside_limits_then_resumes():
     out = ctrl.update(trip_state(0.1, stamp=1.002), 1.002)
     # bumpless: the reference restarts at the measured 0.1 Nm, the output from 0 at its slew
     assert ctrl.status.reference_nm[0] == pytest.approx(0.1)
-    assert 0.0 <= out.effort[0] <= SeaLimits().max_output_rate_nm_per_s * DT + 1e-12
+    assert 0.0 <= out.effort[0] <= DEFAULT.limits.max_output_rate_nm_per_s * DT + 1e-12
     assert ctrl.fault is None
 
 
@@ -278,7 +292,9 @@ def test_silence_zero_once_then_bumpless_resume():
     trace, outputs = settle(ctrl, plant, [0.2, 0.2], 0.5)
     assert ctrl.status.safe is None
     assert trace[-1, 0] == pytest.approx(0.2, abs=0.004)
-    assert np.abs(np.diff(outputs[:, 0])).max() <= SeaLimits().max_output_rate_nm_per_s * DT + 1e-9
+    assert (
+        np.abs(np.diff(outputs[:, 0])).max() <= DEFAULT.limits.max_output_rate_nm_per_s * DT + 1e-9
+    )
 
 
 def test_e_stop_zero_then_resume():
@@ -301,7 +317,7 @@ def test_repeated_sample_repeats_output():
 
 
 def test_deflection_offset_calibration():
-    ctrl = SeaTorqueController(SeaConfig(K_S, deflection_offset_rad=(0.1, -0.1)))
+    ctrl = SeaTorqueController(replace(DEFAULT, deflection_offset_rad=(0.1, -0.1)))
     torque, _, deflection = ctrl.measure(trip_state(deflection=0.3))
     assert deflection == pytest.approx([0.2, 0.1])
     assert torque == pytest.approx([0.2 * K_S, 0.1 * K_S])
@@ -343,9 +359,9 @@ def test_scheduler_infeasible_raises():
 @pytest.mark.parametrize(
     ("build", "match"),
     [
-        (lambda: SeaConfig(0.0), "stiffness_nm_per_rad"),
-        (lambda: SeaLimits(torque_limit_nm=0.0), "torque_limit_nm"),
-        (lambda: SeaLimits(state_timeout_s=-1.0), "state_timeout_s"),
+        (lambda: replace(DEFAULT, stiffness_nm_per_rad=0.0), "stiffness_nm_per_rad"),
+        (lambda: replace(DEFAULT.limits, torque_limit_nm=0.0), "torque_limit_nm"),
+        (lambda: replace(DEFAULT.limits, state_timeout_s=-1.0), "state_timeout_s"),
     ],
 )
 def test_bad_config_rejected(build, match):

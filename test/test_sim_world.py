@@ -10,11 +10,12 @@ import pybullet
 import pytest
 from pybullet_utils import bullet_client
 
-from crawler_model.config import RobotParams
-from crawler_model.pipes import PipePath, build_pipe, plan_world, ring_pieces
+from crawler_model.config import RobotParams, config_dir
+from crawler_model.pipes import PipePath, plan_world, ring_pieces
 from crawler_model.scenario import ScenarioError, load_scenario, scenario_names
 from crawler_sim_bridge.model import SimModel
 from crawler_sim_bridge.urdf import repo_urdf_path, urdf_text
+from crawler_sim_bridge.world import build_pipe
 
 SCENARIOS = (
     "vertical_acrylic",
@@ -120,6 +121,46 @@ def test_scenario_by_path_and_errors(tmp_path) -> None:
     mine.write_text(text.replace("axial_position_m: 0.8", "axial_position_m: 9"))
     with pytest.raises(ScenarioError, match="axial_position_m"):
         load_scenario(mine)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "needle"),
+    [
+        ("friction_mu: 0.7", "friction_mu: fast", r"friction_mu: Input should be a valid"),
+        ("friction_mu: 0.7", "friction_mu: -1", r"scenario\.friction_mu: Input should be greater"),
+        ("radius_m: 0.2", "radius_m: 0.01", r"segments\[1\]\.bend\.radius_m: must exceed"),
+        ("toward: [1.0, 0.0, 0.0]", "toward: [1.0]", r"segments\[1\]\.bend\.toward\[1\]"),
+        ("- straight: {length_m: 0.6}", "- spiral: {}", r"segments\[2\]: unknown keys"),
+        ("holds: true", "hold: true", r"scenario\.expect: unknown keys \['hold'\]"),
+        ("    diameter_m: 0.075\n", "", r"missing key scenario\.pipe\.diameter_m"),
+        ("roll_deg: 0.0", "roll_deg: true", r"scenario\.robot\.roll_deg: expected a number"),
+    ],
+)
+def test_scenario_errors_name_the_file_and_the_field(tmp_path, old, new, needle) -> None:
+    text = load_scenario("bend_90").source.read_text()  # type: ignore[union-attr]
+    assert old in text
+    mine = tmp_path / "mine.yaml"
+    mine.write_text(text.replace(old, new))
+    with pytest.raises(ScenarioError, match=rf"mine\.yaml: .*{needle}"):
+        load_scenario(mine)
+
+
+def test_robot_yaml_errors_name_the_file_and_the_key(tmp_path) -> None:
+    text = (config_dir() / "robot.yaml").read_text()
+    bad = tmp_path / "robot.yaml"
+    bad.write_text(
+        text.replace("mass_kg: 0.150", "mass_kg: -0.150").replace(
+            "solver_iterations: 50", "solver_iteration: 50"
+        )
+    )
+    with pytest.raises(ValueError) as err:
+        RobotParams.from_yaml(bad)
+    reasons = str(err.value).split("; ")
+    assert reasons == [
+        f"{bad}: robot.module.mass_kg: Input should be greater than 0 (got -0.15)",
+        f"{bad}: missing key simulation.solver_iterations",
+        f"{bad}: simulation: unknown keys ['solver_iteration']",
+    ]
 
 
 def test_checked_in_urdf_is_the_generated_one() -> None:

@@ -1,6 +1,7 @@
 """Pure tests of the joystick mapping (crawler_control.teleop): every rule has a case."""
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -22,6 +23,34 @@ CFG = TeleopConfig(
     joy_timeout_s=0.5,
 )
 DEADMAN, TURBO, ESTOP, BACK, START = 4, 5, 1, 6, 7
+#: Only the deadman (button 0) and the crawl axis (0) in use.
+MINIMAL = replace(
+    CFG,
+    enable_button=0,
+    enable_turbo_button=-1,
+    axis_linear_x=0,
+    axis_angular_roll=-1,
+    e_stop_button=-1,
+    reset_e_stop_buttons=(),
+)
+
+
+def test_the_parameter_defaults_are_the_xbox_layout():
+    assert TeleopConfig.from_params() == CFG
+    assert TeleopConfig.from_params({"e_stop_button": -1}) == replace(CFG, e_stop_button=-1)
+
+
+@pytest.mark.parametrize(
+    ("values", "match"),
+    [
+        ({"axis_linear_x": 0}, "axis_linear_x: not a parameter"),
+        ({"scale_linear.x": 5.0}, "above the maximum"),
+        ({"e_stop_button": 6}, "must not contain"),
+    ],
+)
+def test_from_params_refuses_unknown_bad_and_inconsistent_values(values, match):
+    with pytest.raises(ValueError, match=match):
+        TeleopConfig.from_params(values)
 
 
 def joy(t, lin=0.0, roll=0.0, pressed=(), n_axes=6, n_buttons=11, stamp=None):
@@ -79,7 +108,7 @@ def test_no_motion_without_deadman(pressed):
 
 
 def test_unused_axis_gives_zero_and_needs_no_index():
-    cfg = TeleopConfig(enable_button=0, axis_linear_x=0, axis_angular_roll=-1)
+    cfg = MINIMAL
     core = JoyTeleop(cfg)
     out = core.update(JoySample(0.0, (1.0,), (1,)), 0.0)
     assert out.rejected is None
@@ -248,11 +277,11 @@ def test_reconfigure_stops_motion():
 )
 def test_bad_config_rejected(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        TeleopConfig(**kwargs)
+        replace(CFG, **kwargs)
 
 
 def test_reset_buttons_all_unused_disables_button_reset():
-    cfg = TeleopConfig(enable_button=0, e_stop_button=1, reset_e_stop_buttons=(-1, -1))
+    cfg = replace(MINIMAL, axis_linear_x=1, e_stop_button=1, reset_e_stop_buttons=(-1, -1))
     core = JoyTeleop(cfg)
     core.update(JoySample(0.0, (0.0, 0.0, 0.0, 0.0), (0, 1)), 0.0)
     assert core.e_stop

@@ -64,14 +64,14 @@ def test_joy_script_binds_roles_to_the_pad_and_plays_at_its_rate():
     from crawler_bringup.joy_script import JoyPlayer, load_joy_script
     from crawler_control.teleop import TeleopConfig
 
-    pad = TeleopConfig(enable_button=4, enable_turbo_button=5, axis_linear_x=1, e_stop_button=1)
+    pad = TeleopConfig.from_params({"axis_angular.roll": -1, "reset_e_stop_buttons": []})
     steps = load_joy_script(ROOT / "config" / "joy_scripts" / "climb_and_release.yaml").bind(pad)
     assert steps[1].buttons[4] == steps[1].buttons[5] == 1 and steps[1].axes[1] == 1.0
     assert sum(steps[2].buttons) == 0 and len(steps[2].buttons) == pad.buttons_needed
     player = JoyPlayer(script({"t_s": 0.0}, {"t_s": 0.1, "silent": True}).bind(pad), 50.0)
     sent = [t for t in np.arange(0.0, 0.2, 1 / 240) if player.due(t) is not None]
     assert len(sent) == 5 and sent[0] == 0.0  # every 20 ms until the silence at 0.1 s
-    no_turbo = TeleopConfig(enable_button=4)
+    no_turbo = TeleopConfig.from_params({"enable_turbo_button": -1})
     with pytest.raises(JoyScriptError, match="'turbo' is unused"):
         script({"t_s": 0.0, "buttons": ["turbo"]}).bind(no_turbo)
 

@@ -20,23 +20,26 @@ Roles name the teleop mapping, so a script works with any pad profile: buttons `
 ``roll`` (``axis_angular.roll``). Before the first step and after the script's last step the
 state of the nearest step holds (the last step holds until the run ends).
 
-:func:`load_joy_script` parses and validates a file; :meth:`JoyScript.bind` resolves the roles
+:class:`JoyScriptFile` is the typed model of the format; :func:`load_joy_script` parses and
+validates a file; :meth:`JoyScript.bind` resolves the roles
 against a :class:`~crawler_control.teleop.TeleopConfig`; :class:`JoyPlayer` says when a message
 is due.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import yaml
+from pydantic import AfterValidator, Field, PlainValidator, model_validator
 
 from crawler_control.teleop import UNUSED, TeleopConfig
+from crawler_model.schemas import Finite, Flag, Section, parse
 
 BUTTON_ROLES = ("deadman", "turbo", "e_stop", "reset")
 AXIS_ROLES = ("crawl", "roll")
@@ -66,46 +69,70 @@ class BoundStep:
     buttons: tuple[int, ...] | None
 
 
-def _key(value: Any, roles: tuple[str, ...], what: str) -> str | int:
-    if isinstance(value, bool):
-        raise JoyScriptError(f"{what}: {value!r} is neither a role {list(roles)} nor an index")
-    if isinstance(value, int):
-        if not 0 <= value <= _MAX_INDEX:
-            raise JoyScriptError(f"{what}: index {value} outside 0..{_MAX_INDEX}")
-        return value
-    if isinstance(value, str) and value in roles:
-        return value
-    raise JoyScriptError(f"{what}: {value!r} is neither a role {list(roles)} nor an index")
+def _key(roles: tuple[str, ...]) -> PlainValidator:
+    """A role name of ``roles`` or an index 0.._MAX_INDEX."""
+
+    def check(value: Any) -> str | int:
+        if isinstance(value, int) and not isinstance(value, bool):
+            if not 0 <= value <= _MAX_INDEX:
+                raise ValueError(f"index {value} outside 0..{_MAX_INDEX}")
+            return value
+        if isinstance(value, str) and value in roles:
+            return value
+        raise ValueError(f"{value!r} is neither a role {list(roles)} nor an index")
+
+    return PlainValidator(check)
 
 
-def _step(data: Any, what: str) -> JoyStep:
-    if not isinstance(data, Mapping):
-        raise JoyScriptError(f"{what}: expected a mapping, got {type(data).__name__}")
-    unknown = set(data) - {"t_s", "axes", "buttons", "silent"}
-    if unknown:
-        raise JoyScriptError(f"{what}: unknown keys {sorted(unknown)}")
-    t = data.get("t_s")
-    if isinstance(t, bool) or not isinstance(t, int | float) or not (math.isfinite(t) and t >= 0):
-        raise JoyScriptError(f"{what}.t_s: expected a time >= 0 s, got {t!r}")
-    axes_in = data.get("axes", {}) or {}
-    if not isinstance(axes_in, Mapping):
-        raise JoyScriptError(f"{what}.axes: expected a mapping of role/index to value")
-    axes = []
-    for key, value in axes_in.items():
-        name = _key(key, AXIS_ROLES, f"{what}.axes")
-        if isinstance(value, bool) or not isinstance(value, int | float) or not -1 <= value <= 1:
-            raise JoyScriptError(f"{what}.axes.{key}: expected a value in [-1, 1], got {value!r}")
-        axes.append((name, float(value)))
-    buttons_in = data.get("buttons", []) or []
-    if not isinstance(buttons_in, list):
-        raise JoyScriptError(f"{what}.buttons: expected a list of held buttons")
-    buttons = tuple(_key(b, BUTTON_ROLES, f"{what}.buttons") for b in buttons_in)
-    silent = data.get("silent", False)
-    if not isinstance(silent, bool):
-        raise JoyScriptError(f"{what}.silent: expected true or false")
-    if silent and (axes or buttons):
-        raise JoyScriptError(f"{what}: a silent step has no axes or buttons")
-    return JoyStep(float(t), tuple(axes), buttons, silent)
+def _axis_value(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not -1 <= value <= 1:
+        raise ValueError(f"expected a value in [-1, 1], got {value!r}")
+    return float(value)
+
+
+def _time(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0 <= value < math.inf:
+        raise ValueError(f"expected a time >= 0 s, got {value!r}")
+    return float(value)
+
+
+class StepSpec(Section):
+    """``joy_script.steps[i]``: from ``t_s`` (s) on, these axes and held buttons, or silence."""
+
+    t_s: Annotated[float, PlainValidator(_time)]
+    axes: dict[
+        Annotated[str | int, _key(AXIS_ROLES)], Annotated[float, PlainValidator(_axis_value)]
+    ] = Field(default_factory=dict)
+    buttons: tuple[Annotated[str | int, _key(BUTTON_ROLES)], ...] = ()
+    silent: Flag = False
+
+    @model_validator(mode="after")
+    def _silence_is_empty(self) -> StepSpec:
+        if self.silent and (self.axes or self.buttons):
+            raise ValueError("a silent step has no axes or buttons")
+        return self
+
+
+def _steps(steps: tuple[StepSpec, ...]) -> tuple[StepSpec, ...]:
+    if not steps:
+        raise ValueError("expected a non-empty list of steps")
+    times = [s.t_s for s in steps]
+    if any(b <= a for a, b in itertools.pairwise(times)):
+        raise ValueError("t_s must increase strictly")
+    return steps
+
+
+class ScriptSpec(Section):
+    """``joy_script``: the message rate (Hz of sim time) and the steps in time order."""
+
+    rate_hz: Annotated[Finite, Field(ge=1.0, le=1000.0)] = 50.0
+    steps: Annotated[tuple[StepSpec, ...], AfterValidator(_steps)]
+
+
+class JoyScriptFile(Section):
+    """The typed model of a joy script file."""
+
+    joy_script: ScriptSpec
 
 
 @dataclass(frozen=True)
@@ -118,21 +145,13 @@ class JoyScript:
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<script>") -> JoyScript:
-        """Raises JoyScriptError for a missing or bad field (the message names it)."""
-        top = data.get("joy_script") if isinstance(data, Mapping) else None
-        if not isinstance(top, Mapping):
-            raise JoyScriptError(f"{source}: expected a top-level 'joy_script' mapping")
-        rate = top.get("rate_hz", 50.0)
-        if isinstance(rate, bool) or not isinstance(rate, int | float) or not 1 <= rate <= 1000:
-            raise JoyScriptError(f"{source}: joy_script.rate_hz: expected 1..1000 Hz, got {rate!r}")
-        raw = top.get("steps")
-        if not isinstance(raw, list) or not raw:
-            raise JoyScriptError(f"{source}: joy_script.steps: expected a non-empty list")
-        steps = tuple(_step(s, f"{source}: joy_script.steps[{i}]") for i, s in enumerate(raw))
-        times = [s.t_s for s in steps]
-        if times != sorted(times) or len(set(times)) != len(times):
-            raise JoyScriptError(f"{source}: joy_script.steps: t_s must increase strictly")
-        return cls(float(rate), steps, source)
+        """From the parsed file (validated as :class:`JoyScriptFile`). Raises JoyScriptError
+        for a missing, unknown or bad field (the message names ``source`` and the field)."""
+        spec = parse(JoyScriptFile, data, source, JoyScriptError).joy_script
+        steps = tuple(
+            JoyStep(s.t_s, tuple(s.axes.items()), s.buttons, s.silent) for s in spec.steps
+        )
+        return cls(spec.rate_hz, steps, source)
 
     def bind(self, config: TeleopConfig) -> tuple[BoundStep, ...]:
         """The steps as Joy arrays for this teleop mapping (arrays long enough for every index

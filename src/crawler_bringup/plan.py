@@ -4,6 +4,7 @@ alignment's pipe axis — as parameter overrides per node."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -11,9 +12,10 @@ from typing import Any
 import numpy as np
 
 from crawler_model import statics
-from crawler_model.config import RobotParams, load_yaml
-from crawler_model.design import Pipe, solve
+from crawler_model.config import RobotParams
+from crawler_model.design import Pipe, RunConfig, load_run, solve
 from crawler_model.scenario import load_scenario
+from crawler_model.schemas import parse
 
 SEA_MODES = ("on", "off")
 
@@ -57,33 +59,32 @@ class RunPlan:
     sim_time: bool
 
 
-def plan_run(opts: RunOptions, config: dict[str, Any] | None = None) -> RunPlan:
-    """The plan of a run. ``config`` is the ``run`` mapping of ``config/run.yaml`` (default:
-    that file). Raises ValueError for an infeasible schedule, or ``--sea off`` on the real
-    bus. (The simulated robot's springs are the sim backend's: `crawler_model.design`.)"""
-    cfg = config if config is not None else load_yaml("run.yaml")["run"]
+def plan_run(opts: RunOptions, config: RunConfig | Mapping[str, Any] | None = None) -> RunPlan:
+    """The plan of a run. ``config`` is the ``run`` section of ``config/run.yaml`` (a
+    `RunConfig` or its mapping, validated; default: that file). Raises ValueError for a bad
+    ``config``, an infeasible schedule, or ``--sea off`` on the real bus. (The simulated
+    robot's springs are the sim backend's: `crawler_model.design`.)"""
+    cfg = load_run() if config is None else parse(RunConfig, config, "run")
     robot = RobotParams.from_yaml()
     scenario = load_scenario(opts.scenario)
     pipe = Pipe.of(scenario, opts.mu)
     simulated = opts.backend != "can"
     if opts.sea == "off" and not simulated:
         raise ValueError("--sea off swaps the SEAs for springs: simulated backends only")
-    springs, schedule = cfg["springs"], cfg["sea_schedule"]
+    springs, schedule = cfg.springs, cfg.sea_schedule
     case = statics.PipeCase(pipe.diameter_m, pipe.mu, pipe.incline_deg, pipe.roll_deg)
     if opts.sea == "on":
         result, sea_model = solve(
-            robot, case, schedule["model"], schedule["fallback_model"], float(schedule["margin"])
+            robot, case, schedule.model, schedule.fallback_model, schedule.margin
         )
         setpoints = (float(result.torque_nm[1]), float(result.torque_nm[2]))
         share_case = case
         share_model = sea_model
     else:
         sea_model, setpoints = None, None
-        share_case = statics.PipeCase(
-            pipe.diameter_m, float(springs["mu"]), pipe.incline_deg, pipe.roll_deg
-        )
-        share_model = springs["model"]
-    shared, _ = solve(robot, share_case, share_model, schedule["fallback_model"])
+        share_case = statics.PipeCase(pipe.diameter_m, springs.mu, pipe.incline_deg, pipe.roll_deg)
+        share_model = springs.model
+    shared, _ = solve(robot, share_case, share_model, schedule.fallback_model)
     normal = np.asarray(shared.normal_n, dtype=float)
     share = tuple(float(v) for v in (normal / normal.max() if normal.max() > 0 else normal + 1))
     params: dict[str, dict[str, Any]] = {
@@ -101,7 +102,7 @@ def plan_run(opts: RunOptions, config: dict[str, Any] | None = None) -> RunPlan:
             "schedule.mu": pipe.mu,
             "schedule.incline_deg": pipe.incline_deg,
             "schedule.roll_deg": pipe.roll_deg,
-            "schedule.margin": float(schedule["margin"]),
+            "schedule.margin": schedule.margin,
             "schedule.model": sea_model,
         }
     return RunPlan(

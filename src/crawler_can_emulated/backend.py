@@ -20,8 +20,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
-from crawler_hw_bridge.backend import CanBackend, CanConfig
+from crawler_hw_bridge.backend import CanBackend
 from crawler_hw_bridge.codec import HOST, Codec
+from crawler_hw_bridge.config import CanConfig
 from crawler_hw_bridge.emulator import FirmwareEmulator
 from crawler_hw_bridge.wiring import BOARDS
 from crawler_msgs_py.backend import Backend, BackendSample

@@ -10,7 +10,7 @@ from rclpy.logging import get_logger
 
 from crawler_bridge.registry import BackendPlugin
 from crawler_can_emulated.backend import EmulatedCanBackend
-from crawler_hw_bridge.backend import CanConfig, can_specs
+from crawler_hw_bridge.config import CAN_SPECS, CanConfig
 from crawler_hw_bridge.plugin import forward_driver_log
 from crawler_sim_bridge.plugin import PLANT_SPECS, make_plant
 
@@ -27,7 +27,7 @@ def make_backend(params: Mapping[str, Any]) -> EmulatedCanBackend:
 
 
 PLUGIN = BackendPlugin(
-    specs=(*can_specs(), *PLANT_SPECS),
+    specs=(*CAN_SPECS, *PLANT_SPECS),
     make=make_backend,
     attach=forward_driver_log,
     extra="sim",

@@ -1,6 +1,8 @@
-"""What the four controller nodes share: declared parameters, diagnostics, throttled warnings.
+"""What the four controller nodes share: the robot, declared parameters, topics, diagnostics,
+throttled warnings.
 
-A controller node subclasses :class:`ControllerNode` with its ParamSpec table and implements
+A controller node subclasses :class:`ControllerNode` and implements
+:meth:`~ControllerNode.parameter_specs` (its ParamSpec table, kept with the pure core),
 :meth:`~ControllerNode.make_config` (parameter values → the pure core's config, raising
 ValueError for inconsistent combinations), :meth:`~ControllerNode.apply_config` and
 :meth:`~ControllerNode.diagnostics`. A runtime change is range-checked by
@@ -11,14 +13,15 @@ so a paused simulation still reports) and at once when a level changes.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, TypeVar
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from crawler_control.params import declare
+from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec
 from crawler_msgs_py.messages import Diagnostic, Level, diagnostic_array
 from crawler_msgs_py.names import Topics
@@ -27,26 +30,30 @@ from crawler_msgs_py.topics import TOPICS
 WARN_THROTTLE_S = 2.0
 _DIAG_PERIOD_S = 1.0
 _DIAG_CHECK_S = 0.1
+T = TypeVar("T")
 
 
 class ControllerNode(Node):
-    """Base of the controller nodes. ``node_kwargs`` go to :class:`rclpy.node.Node`
-    (``context``, ``parameter_overrides``, ``namespace``, ...), so the bringup can compose the
-    nodes in one process and tests can give each its own context.
+    """Base of the controller nodes. ``robot`` is the robot description (default: the
+    installed ``robot.yaml``); ``node_kwargs`` go to :class:`rclpy.node.Node` (``context``,
+    ``parameter_overrides``, ``namespace``, ...), so the bringup can compose the nodes in one
+    process and tests can give each its own context.
 
-    Raises ValueError (from :func:`crawler_control.params.declare`) for invalid start-up
-    parameters.
+    Raises ValueError for an invalid ``robot.yaml`` or invalid start-up parameters (from
+    :func:`crawler_control.params.declare` and :meth:`make_config`).
     """
 
-    def __init__(self, node_name: str, specs: Sequence[ParamSpec], **node_kwargs: Any) -> None:
+    def __init__(
+        self, node_name: str, *, robot: RobotParams | None = None, **node_kwargs: Any
+    ) -> None:
+        self.robot = robot if robot is not None else RobotParams.from_yaml()
         super().__init__(node_name, **node_kwargs)
-        self.specs = tuple(specs)
+        self.specs = tuple(self.parameter_specs())
         self.params: dict[str, Any] = declare(self, self.specs)
         self.config = self.make_config(self.params)
         self.add_on_set_parameters_callback(self._validate_params)
         self.add_post_set_parameters_callback(self._apply_params)
-        diag = TOPICS[Topics.DIAGNOSTICS]
-        self._diag_pub = self.create_publisher(diag.msg_type, diag.name, diag.qos)
+        self._diag_pub = self.publisher(Topics.DIAGNOSTICS)
         self._diag_levels: dict[str, Level] = {}
         self._diag_last_s = -1e9
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -54,6 +61,10 @@ class ControllerNode(Node):
         self.malformed_count = 0
 
     # -- for subclasses -----------------------------------------------------------------------
+    def parameter_specs(self) -> Sequence[ParamSpec]:
+        """The node's parameter table (``self.robot`` is set)."""
+        raise NotImplementedError
+
     def make_config(self, values: dict[str, Any]) -> Any:
         """The pure core's configuration for these parameter values. Raises ValueError."""
         raise NotImplementedError
@@ -65,6 +76,16 @@ class ControllerNode(Node):
     def diagnostics(self) -> list[Diagnostic]:
         """The node's current statuses."""
         raise NotImplementedError
+
+    def publish_safe_state(self) -> None:
+        """Publish what puts the node's actuators in the safe state (default: nothing)."""
+
+    def shutdown(self) -> None:
+        """Before the node goes away (`crawler_control.node_runtime.spin_node` calls it, also on
+        Ctrl-C): :meth:`publish_safe_state`, unless Ctrl-C already took the context (the bridge
+        watchdog zeroes then)."""
+        if self.context.ok():
+            self.publish_safe_state()
 
     def now_s(self) -> float:
         """Node clock (ROS time: sim time with ``use_sim_time``), s."""
@@ -80,6 +101,48 @@ class ControllerNode(Node):
         self.get_logger().warning(
             f"rejected {topic}: {reason}", throttle_duration_sec=WARN_THROTTLE_S
         )
+
+    def accept(self, topic: str, take: Callable[[], T]) -> T | None:
+        """``take()`` (parse a message of ``topic`` and hand it on), or None after a ValueError
+        (malformed or refused: MalformedMessageError is one) was counted and logged by
+        :meth:`reject`."""
+        try:
+            return take()
+        except ValueError as exc:
+            self.reject(topic, str(exc))
+            return None
+
+    def publisher(self, topic: str) -> Any:
+        """A publisher of the contract ``topic`` (type and QoS from `TOPICS`)."""
+        spec = TOPICS[topic]
+        return self.create_publisher(spec.msg_type, spec.name, spec.qos)
+
+    def subscribe(self, callbacks: Mapping[str, Callable[[Any], None]]) -> None:
+        """Subscribe each contract topic to its callback (type and QoS from `TOPICS`)."""
+        for topic, callback in callbacks.items():
+            spec = TOPICS[topic]
+            self.create_subscription(spec.msg_type, spec.name, callback, spec.qos)
+
+    def start_watchdog(
+        self, period_s: float, publish: Callable[[Any], None], warning: str = ""
+    ) -> None:
+        """Every ``period_s`` (node clock) the core's watchdog step ``self.core.tick(now_s)``:
+        what it returns (None = nothing to do) goes to ``publish``, after ``warning`` (logged,
+        throttled) if one is given."""
+
+        def tick() -> None:
+            out = self.core.tick(self.now_s())
+            if out is not None:
+                if warning:
+                    self.warn(warning)
+                publish(out)
+
+        self.create_timer(period_s, tick)
+
+    def publish_command(self, publisher: Any, command: Any, stamp_s: float | None = None) -> None:
+        """Publish a contract command (``to_msg(stamp_s)``): one answering a state carries that
+        state's stamp (lockstep), any other the node clock (s)."""
+        publisher.publish(command.to_msg(max(self.now_s(), 0.0) if stamp_s is None else stamp_s))
 
     def status(self, part: str, level: Level, message: str, **values: Any) -> Diagnostic:
         """A Diagnostic named ``omnicrawler/<node>: <part>``."""

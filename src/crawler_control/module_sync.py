@@ -21,15 +21,23 @@ aligner is engaged (:meth:`ModuleSync.set_roll_override` fresh within
 
 Sign convention: a positive sprocket rate of every drive crawls toward module 1, a positive
 roll joint rate turns the module counter-clockwise about base_link +x relative to its link.
+
+:data:`MODULE_SYNC_SPECS` is the module_sync node's parameter table (its defaults are those of
+``config/module_sync.yaml``); :meth:`ModuleSyncConfig.from_params` builds the configuration from
+it and the robot.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from crawler_model.config import RobotParams
+from crawler_model.params import ParamSpec, from_fields, resolve
 from crawler_msgs_py.messages import BodyCommand, ModuleCommand, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, MODULES, ROLL_JOINTS
 
@@ -58,16 +66,139 @@ def roll_joint_per_body_rate(pipe_diameter_m: float, module_diameter_m: float) -
     return -pipe_diameter_m / module_diameter_m
 
 
+def _gain_specs(prefix: str, what: str) -> tuple[ParamSpec, ...]:
+    return (
+        ParamSpec(
+            f"{prefix}.k_track", 4.0, f"{what}: gain on the common-reference error, 1/s", 0.0, 100.0
+        ),
+        ParamSpec(
+            f"{prefix}.k_couple",
+            8.0,
+            f"{what}: gain on the lead over the other modules' mean progress, 1/s",
+            0.0,
+            100.0,
+        ),
+        ParamSpec(
+            f"{prefix}.max_correction_radps",
+            4.0,
+            f"{what}: cap on the feedback correction, rad/s",
+            0.0,
+            50.0,
+        ),
+        ParamSpec(
+            f"{prefix}.max_lag_rad",
+            0.5,
+            f"{what}: the reference stays within this of the mean progress (no wind-up), rad",
+            0.01,
+            20.0,
+        ),
+    )
+
+
+MODULE_SYNC_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec(
+        "pipe_diameter_m", 0.075, "pipe inner diameter D (sets the roll ratio −D/d), m", 0.06, 0.2
+    ),
+    *_gain_specs("drive", "drive sync"),
+    ParamSpec(
+        "drive.k_side", 8.0, "gain holding a module's left/right chains together, 1/s", 0.0, 100.0
+    ),
+    ParamSpec(
+        "drive.k_load",
+        50.0,
+        "gain steering the measured drive efforts toward the load shares, rad/s per Nm",
+        0.0,
+        500.0,
+    ),
+    *_gain_specs("roll", "roll sync"),
+    ParamSpec(
+        "slip.effort_ratio",
+        0.25,
+        "a module whose |effort| is below this × the others' mean has lost traction",
+        0.0,
+        1.0,
+    ),
+    ParamSpec(
+        "slip.recover_ratio",
+        0.5,
+        "a flagged module grips again above this × the others' mean (≥ effort_ratio)",
+        0.0,
+        1.0,
+    ),
+    ParamSpec(
+        "slip.min_total_effort_nm",
+        0.02,
+        "effort verdicts only while the modules together carry at least this, Nm",
+        0.0,
+        6.0,
+    ),
+    ParamSpec(
+        "slip.overspeed_radps",
+        2.0,
+        "a module whose sprockets turn this much faster than the others' mean is slipping, rad/s",
+        0.01,
+        100.0,
+    ),
+    ParamSpec(
+        "slip.detect_time_s", 0.1, "how long the signature must last to flag a module, s", 0.0, 5.0
+    ),
+    ParamSpec(
+        "slip.recover_time_s",
+        0.3,
+        "how long a flagged module must look normal to grip again, s",
+        0.0,
+        5.0,
+    ),
+    ParamSpec(
+        "load.incline_deg",
+        90.0,
+        "pipe incline for the weight feed-forward (90 = vertical, module 1 up), deg",
+        -90.0,
+        90.0,
+    ),
+    ParamSpec(
+        "load.feedforward_fraction",
+        1.0,
+        "fraction of the weight component along the pipe sent as drive effort feed-forward",
+        0.0,
+        1.5,
+    ),
+    ParamSpec(
+        "load.share",
+        [1.0, 2.0, 1.0],
+        "relative load share of modules m1..m3 (renormalised over the gripping ones)",
+        0.0,
+        10.0,
+    ),
+    ParamSpec("cmd_timeout_s", 0.5, "cmd_body older than this counts as zero, s", 0.01, 10.0),
+    ParamSpec(
+        "state_timeout_s",
+        0.1,
+        "joint_states older than this (or silent this long) → safe zero command, s",
+        0.001,
+        5.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        "roll_override_timeout_s",
+        0.2,
+        "roll_alignment/cmd_roll owns the roll channel while younger than this, s",
+        0.01,
+        5.0,
+    ),
+)
+
+
 @dataclass(frozen=True)
 class SyncGains:
     """Cross-coupled loop: k_track on the reference error, k_couple on the lead over the others
     (1/s, i.e. rad/s per rad); the feedback is capped at ±max_correction_radps and the
     reference is kept within ±max_lag_rad of the mean progress (no wind-up when stalled)."""
 
-    k_track: float = 4.0
-    k_couple: float = 8.0
-    max_correction_radps: float = 4.0
-    max_lag_rad: float = 0.5
+    k_track: float
+    k_couple: float
+    max_correction_radps: float
+    max_lag_rad: float
 
 
 class CrossCoupledSync:
@@ -130,15 +261,20 @@ class SlipConfig:
     ``effort_ratio`` × the mean of the other modules' (while all modules together carry at least
     ``min_total_effort_nm``) or its sprocket speed exceeds the others' mean by more than
     ``overspeed_radps``. It is cleared after ``recover_time_s`` above ``recover_ratio`` and
-    without over-speed.
+    without over-speed. Raises ValueError if ``recover_ratio`` < ``effort_ratio`` (no
+    hysteresis).
     """
 
-    effort_ratio: float = 0.25
-    recover_ratio: float = 0.5
-    min_total_effort_nm: float = 0.02
-    overspeed_radps: float = 2.0
-    detect_time_s: float = 0.1
-    recover_time_s: float = 0.3
+    effort_ratio: float
+    recover_ratio: float
+    min_total_effort_nm: float
+    overspeed_radps: float
+    detect_time_s: float
+    recover_time_s: float
+
+    def __post_init__(self) -> None:
+        if self.recover_ratio < self.effort_ratio:
+            raise ValueError("slip.recover_ratio must be >= slip.effort_ratio (hysteresis)")
 
 
 class TractionMonitor:
@@ -195,7 +331,7 @@ class TractionMonitor:
 
 @dataclass(frozen=True)
 class ModuleSyncConfig:
-    """Everything :class:`ModuleSync` needs (SI units).
+    """Everything :class:`ModuleSync` needs (SI units). Build it with :meth:`from_params`.
 
     ``load_n`` is the axial load the drives carry (weight component along the pipe toward
     module 3, N), split over the gripping modules by ``load_share`` and sent as effort
@@ -205,20 +341,47 @@ class ModuleSyncConfig:
 
     sprocket_radius_m: float
     module_diameter_m: float
-    motors_per_module: int = 2
-    pipe_diameter_m: float = 0.075
-    drive: SyncGains = field(default_factory=SyncGains)
-    k_side: float = 8.0
-    k_load: float = 50.0
-    roll: SyncGains = field(default_factory=SyncGains)
-    slip: SlipConfig = field(default_factory=SlipConfig)
-    max_drive_speed_radps: float = 12.0
-    max_roll_speed_radps: float = 3.6
-    load_n: float = 0.0
-    load_share: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    cmd_timeout_s: float = 0.5
-    state_timeout_s: float = 0.1
-    roll_override_timeout_s: float = 0.2
+    motors_per_module: int
+    pipe_diameter_m: float
+    drive: SyncGains
+    k_side: float
+    k_load: float
+    roll: SyncGains
+    slip: SlipConfig
+    max_drive_speed_radps: float
+    max_roll_speed_radps: float
+    load_n: float
+    load_share: tuple[float, float, float]
+    cmd_timeout_s: float
+    state_timeout_s: float
+    roll_override_timeout_s: float
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any] | None, robot: RobotParams) -> ModuleSyncConfig:
+        """From module_sync parameter values (:data:`MODULE_SYNC_SPECS` names; the others take
+        their defaults) and the robot: its geometry, the speed limits (the drive and roll
+        motors' no-load speeds) and the weight for the feed-forward ``load_n`` (N). Raises
+        ValueError for an unknown, bad or inconsistent value."""
+        v = resolve(MODULE_SYNC_SPECS, values)
+        along = math.sin(math.radians(v["load.incline_deg"]))
+        return cls(
+            sprocket_radius_m=robot.sprocket_radius_m,
+            module_diameter_m=robot.module_diameter_m,
+            motors_per_module=robot.motors_per_module,
+            pipe_diameter_m=v["pipe_diameter_m"],
+            drive=from_fields(SyncGains, v, "drive."),
+            k_side=v["drive.k_side"],
+            k_load=v["drive.k_load"],
+            roll=from_fields(SyncGains, v, "roll."),
+            slip=from_fields(SlipConfig, v, "slip."),
+            max_drive_speed_radps=robot.drive_no_load_speed_radps,
+            max_roll_speed_radps=robot.roll_no_load_speed_radps,
+            load_n=v["load.feedforward_fraction"] * robot.total_weight_n * along,
+            load_share=tuple(v["load.share"]),  # type: ignore[arg-type]  (length checked by __post_init__)
+            cmd_timeout_s=v["cmd_timeout_s"],
+            state_timeout_s=v["state_timeout_s"],
+            roll_override_timeout_s=v["roll_override_timeout_s"],
+        )
 
     def __post_init__(self) -> None:
         roll_joint_per_body_rate(self.pipe_diameter_m, self.module_diameter_m)

@@ -16,18 +16,70 @@ rate stays below settle_rate_radps for settle_time_s.
 Ownership: while ALIGNING every step returns a rate (the node publishes it and module_sync lets
 it replace the teleop roll); on done, cancel or abort one final 0 is returned and then None, so
 the override goes stale and teleop owns the roll channel again.
+
+:data:`ROLL_ALIGNMENT_SPECS` is the roll_alignment node's parameter table (its defaults are those
+of ``config/roll_alignment.yaml``); :meth:`RollAlignmentConfig.from_params` builds the
+configuration from it.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import Enum
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from crawler_model.params import ParamSpec, from_fields, resolve
 from crawler_msgs_py.messages import ImuState, roll_about_axis
+
+ROLL_ALIGNMENT_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec(
+        "pipe_axis",
+        [0.0, 0.0, 1.0],
+        "pipe axis in world, pointing toward the robot's front (normalised; not all zero)",
+        -1.0,
+        1.0,
+    ),
+    ParamSpec("k_p", 1.5, "proportional gain: body roll rate per roll error, 1/s", 0.0, 20.0),
+    ParamSpec("k_i", 0.3, "integral gain (only within integral_zone_rad), 1/s²", 0.0, 20.0),
+    ParamSpec(
+        "integral_zone_rad",
+        0.0873,
+        "the integral acts only while |error| is below this, rad",
+        0.0,
+        math.pi,
+    ),
+    ParamSpec("max_rate_radps", 0.4, "body roll rate limit, rad/s", 0.01, 2.4),
+    ParamSpec(
+        "max_accel_radps2",
+        1.0,
+        "limit on the growth of the commanded roll rate, rad/s²",
+        0.01,
+        50.0,
+    ),
+    ParamSpec("tolerance_rad", 0.01745, "done when |error| stays below this, rad", 0.001, 0.1),
+    ParamSpec(
+        "settle_rate_radps",
+        0.01745,
+        "… and the measured roll rate stays below this, rad/s",
+        0.001,
+        1.0,
+    ),
+    ParamSpec("settle_time_s", 0.3, "… for this long, s", 0.0, 5.0),
+    ParamSpec(
+        "imu_timeout_s",
+        0.1,
+        "an IMU sample this old, or silence this long, aborts the alignment, s",
+        0.001,
+        5.0,
+        read_only=True,
+    ),
+    ParamSpec("timeout_s", 30.0, "an alignment not done after this aborts, s", 0.1, 600.0),
+)
 
 
 def wrap_angle(angle_rad: float) -> float:
@@ -47,20 +99,33 @@ class Phase(Enum):
 @dataclass(frozen=True)
 class RollAlignmentConfig:
     """Gains (1/s, 1/s²), limits (rad, rad/s, rad/s², s) and the pipe axis (unit vector in
-    ``world``, pointing toward the robot's front). Raises ValueError for a zero axis or a
-    non-positive limit."""
+    ``world``, pointing toward the robot's front); the fields are the parameters of
+    :data:`ROLL_ALIGNMENT_SPECS`. Build it with :meth:`from_params`. Raises ValueError for a
+    zero axis or a non-positive limit."""
 
-    pipe_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    k_p: float = 1.5
-    k_i: float = 0.3
-    integral_zone_rad: float = math.radians(5.0)
-    max_rate_radps: float = 0.4
-    max_accel_radps2: float = 1.0
-    tolerance_rad: float = math.radians(1.0)
-    settle_rate_radps: float = math.radians(1.0)
-    settle_time_s: float = 0.3
-    imu_timeout_s: float = 0.1
-    timeout_s: float = 30.0
+    pipe_axis: tuple[float, float, float]
+    k_p: float
+    k_i: float
+    integral_zone_rad: float
+    max_rate_radps: float
+    max_accel_radps2: float
+    tolerance_rad: float
+    settle_rate_radps: float
+    settle_time_s: float
+    imu_timeout_s: float
+    timeout_s: float
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any] | None = None) -> RollAlignmentConfig:
+        """From roll_alignment parameter values (:data:`ROLL_ALIGNMENT_SPECS` names; the others
+        take their defaults). Raises ValueError for an unknown or bad value, e.g. a
+        ``pipe_axis`` that is not 3 values."""
+        v = resolve(ROLL_ALIGNMENT_SPECS, values)
+        axis = v["pipe_axis"]
+        if len(axis) != 3:
+            raise ValueError(f"pipe_axis: expected 3 values, got {len(axis)}")
+        v["pipe_axis"] = (float(axis[0]), float(axis[1]), float(axis[2]))
+        return from_fields(cls, v)
 
     def __post_init__(self) -> None:
         if len(self.pipe_axis) != 3 or np.linalg.norm(self.pipe_axis) < 1e-9:

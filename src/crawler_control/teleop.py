@@ -17,37 +17,110 @@ returns what to publish. Rules:
   and after a reset the deadman must be released once before motion resumes.
 
 Index ``-1`` means "unused" for every axis and button except the deadman, which is mandatory.
+
+:data:`TELEOP_SPECS` is the teleop node's parameter table: its defaults (the Xbox layout of
+``config/teleop.yaml`` + ``config/teleop_xbox.yaml``) are the only defaults of the mapping, and
+:meth:`TeleopConfig.from_params` builds the configuration from it.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
+from crawler_model.params import ParamSpec, resolve
 from crawler_msgs_py.messages import BodyCommand
 
 UNUSED = -1
+_MAX_BUTTON = 63
+_MAX_AXIS = 31
+
+TELEOP_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("enable_button", 4, "deadman button index; held = motion allowed", 0, _MAX_BUTTON),
+    ParamSpec(
+        "enable_turbo_button",
+        5,
+        "button index that selects the turbo scales while the deadman is held (-1 = unused)",
+        -1,
+        _MAX_BUTTON,
+    ),
+    ParamSpec("axis_linear.x", 1, "axis index of the crawl speed (-1 = unused)", -1, _MAX_AXIS),
+    ParamSpec("scale_linear.x", 0.05, "crawl speed at full stick, m/s", -0.5, 0.5),
+    ParamSpec("scale_linear_turbo.x", 0.1, "crawl speed at full stick with turbo, m/s", -0.5, 0.5),
+    ParamSpec(
+        "axis_angular.roll",
+        3,
+        "axis index of the roll rate about the pipe axis (-1 = unused)",
+        -1,
+        _MAX_AXIS,
+    ),
+    ParamSpec("scale_angular.roll", 0.3, "roll rate at full stick, rad/s", -2.0, 2.0),
+    ParamSpec(
+        "scale_angular_turbo.roll", 0.6, "roll rate at full stick with turbo, rad/s", -2.0, 2.0
+    ),
+    ParamSpec(
+        "e_stop_button", 1, "button index that latches the e-stop (-1 = unused)", -1, _MAX_BUTTON
+    ),
+    ParamSpec(
+        "reset_e_stop_buttons",
+        [6, 7],
+        "button indices that clear the e-stop when all are freshly pressed together "
+        "(-1 entries are ignored; all -1 = reset by service only)",
+        -1,
+        _MAX_BUTTON,
+    ),
+    ParamSpec(
+        "joy_timeout_s",
+        0.5,
+        "joystick silence that stops the robot, and the largest |clock - Joy stamp| accepted, s",
+        0.05,
+        5.0,
+    ),
+)
 
 
 @dataclass(frozen=True)
 class TeleopConfig:
-    """Mapping and safety settings (indices into Joy axes/buttons, scales in SI units).
+    """Mapping and safety settings: indices into Joy axes/buttons, scales at full stick (m/s,
+    rad/s), joystick timeout (s). Build it with :meth:`from_params` (the defaults are
+    :data:`TELEOP_SPECS`').
 
     Raises ValueError on construction if an index is below -1, the deadman is unused, the
     reset combination contains the e-stop button, or ``joy_timeout_s`` is not positive.
     """
 
-    enable_button: int = 4
-    enable_turbo_button: int = UNUSED
-    axis_linear_x: int = 1
-    scale_linear_x: float = 0.05  # m/s at full stick
-    scale_linear_turbo_x: float = 0.1  # m/s at full stick with turbo
-    axis_angular_roll: int = UNUSED
-    scale_angular_roll: float = 0.5  # rad/s at full stick
-    scale_angular_turbo_roll: float = 1.0  # rad/s at full stick with turbo
-    e_stop_button: int = UNUSED
-    reset_e_stop_buttons: tuple[int, ...] = ()
-    joy_timeout_s: float = 0.5
+    enable_button: int
+    enable_turbo_button: int
+    axis_linear_x: int
+    scale_linear_x: float
+    scale_linear_turbo_x: float
+    axis_angular_roll: int
+    scale_angular_roll: float
+    scale_angular_turbo_roll: float
+    e_stop_button: int
+    reset_e_stop_buttons: tuple[int, ...]
+    joy_timeout_s: float
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any] | None = None) -> TeleopConfig:
+        """From teleop parameter values (:data:`TELEOP_SPECS` names; the others take their
+        defaults). Raises ValueError for an unknown, bad or inconsistent value."""
+        v = resolve(TELEOP_SPECS, values)
+        return cls(
+            enable_button=v["enable_button"],
+            enable_turbo_button=v["enable_turbo_button"],
+            axis_linear_x=v["axis_linear.x"],
+            scale_linear_x=v["scale_linear.x"],
+            scale_linear_turbo_x=v["scale_linear_turbo.x"],
+            axis_angular_roll=v["axis_angular.roll"],
+            scale_angular_roll=v["scale_angular.roll"],
+            scale_angular_turbo_roll=v["scale_angular_turbo.roll"],
+            e_stop_button=v["e_stop_button"],
+            reset_e_stop_buttons=tuple(v["reset_e_stop_buttons"]),
+            joy_timeout_s=v["joy_timeout_s"],
+        )
 
     def __post_init__(self) -> None:
         if self.enable_button < 0:

@@ -2,11 +2,13 @@
 
 Thin shell around :class:`crawler_control.teleop.JoyTeleop` (the rules are documented there).
 Pad profiles: ``config/teleop.yaml`` (scales, timeout) plus ``config/teleop_xbox.yaml`` or
-``config/teleop_ps.yaml`` (axis and button indices); the parameter defaults are the Xbox layout.
+``config/teleop_ps.yaml`` (axis and button indices); the parameter defaults
+(:data:`crawler_control.teleop.TELEOP_SPECS`) are the Xbox layout.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 from std_msgs.msg import Bool
@@ -14,90 +16,39 @@ from std_srvs.srv import Trigger
 
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
-from crawler_control.teleop import JoySample, JoyTeleop, TeleopConfig, TeleopOutput
+from crawler_control.teleop import (
+    TELEOP_SPECS,
+    JoySample,
+    JoyTeleop,
+    TeleopConfig,
+    TeleopOutput,
+)
 from crawler_model.params import ParamSpec
 from crawler_msgs_py.messages import Diagnostic, Level, stamp_to_s
 from crawler_msgs_py.names import Services, Topics
-from crawler_msgs_py.topics import TOPICS
-
-_MAX_BUTTON = 63
-_MAX_AXIS = 31
-
-TELEOP_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("enable_button", 4, "deadman button index; held = motion allowed", 0, _MAX_BUTTON),
-    ParamSpec(
-        "enable_turbo_button",
-        5,
-        "button index that selects the turbo scales while the deadman is held (-1 = unused)",
-        -1,
-        _MAX_BUTTON,
-    ),
-    ParamSpec("axis_linear.x", 1, "axis index of the crawl speed (-1 = unused)", -1, _MAX_AXIS),
-    ParamSpec("scale_linear.x", 0.05, "crawl speed at full stick, m/s", -0.5, 0.5),
-    ParamSpec("scale_linear_turbo.x", 0.1, "crawl speed at full stick with turbo, m/s", -0.5, 0.5),
-    ParamSpec(
-        "axis_angular.roll",
-        3,
-        "axis index of the roll rate about the pipe axis (-1 = unused)",
-        -1,
-        _MAX_AXIS,
-    ),
-    ParamSpec("scale_angular.roll", 0.3, "roll rate at full stick, rad/s", -2.0, 2.0),
-    ParamSpec(
-        "scale_angular_turbo.roll", 0.6, "roll rate at full stick with turbo, rad/s", -2.0, 2.0
-    ),
-    ParamSpec(
-        "e_stop_button", 1, "button index that latches the e-stop (-1 = unused)", -1, _MAX_BUTTON
-    ),
-    ParamSpec(
-        "reset_e_stop_buttons",
-        [6, 7],
-        "button indices that clear the e-stop when all are freshly pressed together "
-        "(-1 entries are ignored; all -1 = reset by service only)",
-        -1,
-        _MAX_BUTTON,
-    ),
-    ParamSpec(
-        "joy_timeout_s",
-        0.5,
-        "joystick silence that stops the robot, and the largest |clock - Joy stamp| accepted, s",
-        0.05,
-        5.0,
-    ),
-)
 
 
 class TeleopNode(ControllerNode):
-    """The teleop node. Keyword arguments go to :class:`rclpy.node.Node`."""
+    """The teleop node. Keyword arguments go to :class:`ControllerNode`."""
 
     def __init__(self, *, node_name: str = "teleop", **node_kwargs: Any) -> None:
-        super().__init__(node_name, TELEOP_SPECS, **node_kwargs)
+        super().__init__(node_name, **node_kwargs)
         self.core = JoyTeleop(self.config)
         self.last_rejected = ""
-        cmd, e_stop, joy = (TOPICS[t] for t in (Topics.BODY_COMMAND, Topics.E_STOP, Topics.JOY))
-        self._cmd_pub = self.create_publisher(cmd.msg_type, cmd.name, cmd.qos)
-        self._e_stop_pub = self.create_publisher(e_stop.msg_type, e_stop.name, e_stop.qos)
-        self.create_subscription(joy.msg_type, joy.name, self._on_joy, joy.qos)
+        self._cmd_pub = self.publisher(Topics.BODY_COMMAND)
+        self._e_stop_pub = self.publisher(Topics.E_STOP)
+        self.subscribe({Topics.JOY: self._on_joy})
         self.create_service(Trigger, Services.E_STOP, self._on_e_stop)
         self.create_service(Trigger, Services.RESET_E_STOP, self._on_reset)
         self._published_e_stop = False
         self._e_stop_pub.publish(Bool(data=False))
         self._timer = self.create_timer(self.config.joy_timeout_s / 5.0, self._on_tick)
 
+    def parameter_specs(self) -> Sequence[ParamSpec]:
+        return TELEOP_SPECS
+
     def make_config(self, values: dict[str, Any]) -> TeleopConfig:
-        return TeleopConfig(
-            enable_button=values["enable_button"],
-            enable_turbo_button=values["enable_turbo_button"],
-            axis_linear_x=values["axis_linear.x"],
-            scale_linear_x=values["scale_linear.x"],
-            scale_linear_turbo_x=values["scale_linear_turbo.x"],
-            axis_angular_roll=values["axis_angular.roll"],
-            scale_angular_roll=values["scale_angular.roll"],
-            scale_angular_turbo_roll=values["scale_angular_turbo.roll"],
-            e_stop_button=values["e_stop_button"],
-            reset_e_stop_buttons=tuple(values["reset_e_stop_buttons"]),
-            joy_timeout_s=values["joy_timeout_s"],
-        )
+        return TeleopConfig.from_params(values)
 
     def apply_config(self, config: TeleopConfig) -> None:
         self._emit(self.core.reconfigure(config))
@@ -123,10 +74,9 @@ class TeleopNode(ControllerNode):
             level, text = Level.OK, "driving" if core.moving else "idle"
         return [self.status("joystick", level, text, **values)]
 
-    def shutdown(self) -> None:
+    def publish_safe_state(self) -> None:
         """Stop the robot (one zero command) if this node was driving it."""
-        if self.context.ok():  # after Ctrl-C the context is gone; the bridge watchdog zeroes
-            self._emit(self.core.stop())
+        self._emit(self.core.stop())
 
     # -- callbacks ----------------------------------------------------------------------------
     def _on_joy(self, msg: Any) -> None:

@@ -42,6 +42,7 @@ from crawler_hw_bridge.codec import (
     Fault,
     Request,
 )
+from crawler_hw_bridge.config import CanConfig
 from crawler_hw_bridge.errors import CanInitError, CanTimeoutError
 from crawler_hw_bridge.wiring import (
     BOARDS,
@@ -53,14 +54,11 @@ from crawler_hw_bridge.wiring import (
     torque_constants,
 )
 from crawler_model.config import load_yaml, resolve_config
-from crawler_model.params import ParamSpec
 from crawler_msgs_py.backend import Backend, BackendSample
 from crawler_msgs_py.messages import Diagnostic, ImuState, Level, RobotCommand, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, SEA_JOINTS, SEA_MOTORS
 
 _LOG = logging.getLogger("crawler_hw_bridge")
-BRIDGE_YAML = "bridge.yaml"
-NODE_NAME = "bridge"
 DIAG_PREFIX = "omnicrawler/can: "
 #: How long a clamp or a rejected frame keeps the protocol diagnostic at WARN, s.
 PROTOCOL_WARN_HOLD_S = 1.0
@@ -71,112 +69,6 @@ RELEASE_WINDOW_S = 1.0
 REQUEST_INTERVAL_S = 0.02
 _READY = (BoardState.READY, BoardState.ENABLED)
 SpringModel = tuple[Sequence[float], Sequence[float], Sequence[float]]
-
-
-@dataclass(frozen=True)
-class CanConfig:
-    """The CAN parameters (see config/hw_bridge.yaml and docs/interfaces.md for units)."""
-
-    interface: str
-    channel: str
-    bitrate: int
-    dbc_file: str
-    node_ids: tuple[int, ...]
-    tx_timeout_s: float
-    bus_error_threshold: int
-    reopen_backoff_initial_s: float
-    reopen_backoff_max_s: float
-    log_file: str
-    rx_timeout_s: float
-    board_heartbeat_timeout_s: float
-    board_setpoint_timeout_s: float
-    auto_enable: bool
-    sea_zero_offset_rad: tuple[float, ...]
-    spring_preload_nm: tuple[float, ...]
-    spring_reference_rad: tuple[float, ...]
-
-    @classmethod
-    def from_params(cls, params: Mapping[str, Any]) -> CanConfig:
-        """From a parameter dict (extra keys ignored; missing keys take the YAML defaults).
-
-        Raises:
-            ValueError: a value fails its ParamSpec (type, range, list length).
-        """
-        values = {**_yaml_defaults(), **{k: v for k, v in params.items() if k in _FIELDS}}
-        errors = [r for s in can_specs() if (r := s.check(values[s.name])) is not None]
-        for name, size in (
-            ("node_ids", len(BOARDS)),
-            ("sea_zero_offset_rad", 2),
-            ("spring_preload_nm", 2),
-            ("spring_reference_rad", 2),
-        ):
-            if len(values[name]) != size:
-                errors.append(f"{name}: expected {size} values, got {len(values[name])}")
-        if values["reopen_backoff_initial_s"] > values["reopen_backoff_max_s"]:
-            errors.append("reopen_backoff_initial_s must be <= reopen_backoff_max_s")
-        if errors:
-            raise ValueError("invalid CAN parameters: " + "; ".join(errors))
-        kinds = {f.name: f.type for f in fields(cls)}
-        return cls(
-            **{k: tuple(values[k]) if kinds[k].startswith("tuple") else values[k] for k in _FIELDS}
-        )
-
-
-_FIELDS = tuple(f.name for f in fields(CanConfig))
-
-_DESCRIPTIONS: dict[str, tuple[str, float | None, float | None]] = {
-    "interface": ("python-can interface (socketcan on the robot, virtual in tests)", None, None),
-    "channel": ("CAN channel of the interface", None, None),
-    "bitrate": ("bus bit rate, bit/s", 10_000, 1_000_000),
-    "dbc_file": ("protocol description (DBC) in the config directory, or a path", None, None),
-    "node_ids": ("CAN node ids of boards M1, M2, M3, SEA_J2, SEA_J3 (1..63)", 1, 63),
-    "tx_timeout_s": ("longest a single send may block, s", 0.0, 0.1),
-    "bus_error_threshold": ("consecutive send/receive failures taken as bus-off", 1, 1000),
-    "reopen_backoff_initial_s": ("bus-off recovery: first re-open delay, s (doubles)", 0.001, 60.0),
-    "reopen_backoff_max_s": ("bus-off recovery: longest re-open delay, s", 0.001, 600.0),
-    "log_file": ("log every frame to this .asc/.blf file ('' = off)", None, None),
-    "rx_timeout_s": ("a board silent this long is stale and its actuators zeroed, s", 0.005, 10.0),
-    "board_heartbeat_timeout_s": (
-        "board watchdog on the host heartbeat (sent to boards), s",
-        0.01,
-        10.0,
-    ),
-    "board_setpoint_timeout_s": (
-        "board watchdog on each setpoint frame (sent to boards), s",
-        0.01,
-        10.0,
-    ),
-    "auto_enable": ("enable the boards as soon as every board is ready", None, None),
-    "sea_zero_offset_rad": (
-        "J2, J3 motor minus joint angle at zero spring torque, rad",
-        -math.pi,
-        math.pi,
-    ),
-    "spring_preload_nm": ("J1, J4 spring torque at spring_reference_rad, Nm", -10.0, 10.0),
-    "spring_reference_rad": (
-        "J1, J4 joint angle at which the preload is given, rad",
-        -math.pi,
-        math.pi,
-    ),
-}
-
-
-def _yaml_defaults() -> dict[str, Any]:
-    params = load_yaml(BRIDGE_YAML)[NODE_NAME]["ros__parameters"]
-    missing = [k for k in _FIELDS if k not in params]
-    if missing:
-        raise ValueError(f"{BRIDGE_YAML}: missing CAN parameter(s) {missing}")
-    return {k: params[k] for k in _FIELDS}
-
-
-def can_specs() -> tuple[ParamSpec, ...]:
-    """The CAN parameters as ParamSpecs, defaults from config/bridge.yaml (all read-only:
-    the bus and the protocol cannot change under a running robot)."""
-    defaults = _yaml_defaults()
-    return tuple(
-        ParamSpec(name, defaults[name], desc, lo=lo, hi=hi, read_only=True)
-        for name, (desc, lo, hi) in _DESCRIPTIONS.items()
-    )
 
 
 @dataclass
@@ -207,7 +99,7 @@ class CanBackend(Backend):
     """The boards of ``omnicrawler.dbc`` on a python-can bus.
 
     Args:
-        config: CAN parameters (default: config/hw_bridge.yaml).
+        config: CAN parameters (default: the `crawler_hw_bridge.config.CAN_SPECS` defaults).
         open_bus: bus factory (default: ``can.Bus(interface, channel, bitrate)`` from config).
         clock: monotonic time source, s (sim time under emulation).
         log_clock: time stamps for frames the host sends (default: ``clock``; wall time suits
@@ -289,7 +181,8 @@ class CanBackend(Backend):
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> CanBackend:
-        """A CanBackend from node parameters (see :func:`can_specs`)."""
+        """A CanBackend from node parameters (see `crawler_hw_bridge.config.CAN_SPECS`).
+        Raises ValueError for bad parameters (see `CanConfig.from_params`)."""
         return cls(CanConfig.from_params(params), log_clock=time.time)
 
     # --- Backend ------------------------------------------------------------------------------

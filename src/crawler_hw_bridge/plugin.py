@@ -15,7 +15,8 @@ from typing import Any
 from rclpy.logging import get_logger
 
 from crawler_bridge.registry import BackendPlugin
-from crawler_hw_bridge.backend import CanBackend, can_specs
+from crawler_hw_bridge.backend import CanBackend
+from crawler_hw_bridge.config import CAN_SPECS
 
 DRIVER_LOGGER = "crawler_hw_bridge"
 
@@ -54,4 +55,4 @@ def forward_driver_log(node: Any) -> Callable[[], None]:
     return release
 
 
-PLUGIN = BackendPlugin(specs=can_specs(), make=CanBackend.from_params, attach=forward_driver_log)
+PLUGIN = BackendPlugin(specs=CAN_SPECS, make=CanBackend.from_params, attach=forward_driver_log)

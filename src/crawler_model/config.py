@@ -1,8 +1,10 @@
 """Robot parameters from ``config/robot.yaml`` (Table I of the design paper, SI units).
 
 `config_dir()` finds the configuration directory of an installed package (ament index, then
-``<prefix>/share/omnicrawler/config``) or of the source tree; `load_yaml()` reads any file there
-and `RobotParams.from_yaml()` turns ``robot.yaml`` into a frozen dataclass.
+``<prefix>/share/omnicrawler/config``) or of the source tree; `load_yaml()` reads any file there.
+:class:`RobotFile` is the typed model of ``robot.yaml`` (every key, its type and range) and
+`RobotParams.from_yaml()` validates the file against it and keeps what the statics model and
+the controllers use as a frozen dataclass.
 """
 
 from __future__ import annotations
@@ -10,9 +12,12 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import yaml
+from pydantic import Field, model_validator
+
+from crawler_model.schemas import Count, Finite, NonNegative, Positive, Section, parse
 
 PACKAGE = "omnicrawler"
 ROBOT_YAML = "robot.yaml"
@@ -91,11 +96,132 @@ def lookup(data: dict[str, Any], dotted: str) -> Any:
     return node
 
 
+class ModuleSpec(Section):
+    """``robot.module``: the three crawler modules (Table I)."""
+
+    count: Count
+    mass_kg: Positive
+    length_m: Positive
+    diameter_m: Positive
+
+
+class LinkSpec(Section):
+    """``robot.link``: the links between the modules (Table I)."""
+
+    count: Count
+    mass_kg: Positive
+    length_m: Positive
+
+
+class GearmotorSpec(Section):
+    """A gearmotor at its gearbox output: ratio, no-load speed (rad/s), saturation torque (Nm),
+    motor encoder (counts per motor revolution), torque constant (Nm/A)."""
+
+    gear_ratio: Positive
+    no_load_speed_radps: Positive
+    saturation_torque_nm: Positive
+    encoder_counts_per_motor_rev: Count
+    torque_constant_nm_per_a: Positive
+
+
+class VelocityLoopSpec(GearmotorSpec):
+    """A gearmotor with the board's PI velocity loop (Nm per rad/s, Nm per rad)."""
+
+    velocity_kp_nm_per_radps: NonNegative
+    velocity_ki_nm_per_rad: NonNegative
+
+
+class DriveSpec(VelocityLoopSpec):
+    """``robot.drive``: the crawler chain motors (per motor, torques at the sprocket)."""
+
+    motors_per_module: Count
+    sprocket_radius_m: Positive
+    track_mass_kg: Positive
+
+
+class SpringsSpec(Section):
+    """``robot.springs``: the torsion springs J1..J4 and their joint encoders."""
+
+    free_angle_deg: tuple[Finite, Finite, Finite, Finite]
+    joint_torque_limit_nm: Positive
+    stiffness_nm_per_deg: tuple[NonNegative, NonNegative, NonNegative, NonNegative]
+    damping_nms_per_rad: NonNegative
+    joint_encoder_counts_per_rev: Count
+
+
+class SeaSpec(GearmotorSpec):
+    """``robot.sea``: the series elastic actuators at J2/J3 (at the gearbox output)."""
+
+    rotor_inertia_kgm2: Positive
+    viscous_friction_nms_per_rad: NonNegative
+    coulomb_friction_nm: NonNegative
+    spring_stiffness_nm_per_rad: Positive
+    spring_damping_nms_per_rad: NonNegative
+    deflection_limit_rad: Positive
+
+
+class RobotSpec(Section):
+    """``robot``: the robot description."""
+
+    gravity_mps2: Positive
+    module: ModuleSpec
+    link: LinkSpec
+    pipe_diameter_range_m: tuple[Positive, Positive]
+    design_pipe_diameter_m: Positive
+    drive: DriveSpec
+    springs: SpringsSpec
+    roll: VelocityLoopSpec
+    sea: SeaSpec
+
+    @model_validator(mode="after")
+    def _range_increases(self) -> RobotSpec:
+        low, high = self.pipe_diameter_range_m
+        if not low < high:
+            raise ValueError(f"pipe_diameter_range_m: {low} is not below {high}")
+        return self
+
+
+class SimPipeSpec(Section):
+    """``simulation.pipe``: how the pipe walls are built."""
+
+    facets: Annotated[Count, Field(ge=8)]
+    wall_thickness_m: Positive
+    bend_segment_deg: Positive
+
+
+class SimulationSpec(Section):
+    """``simulation``: the physics settings of the pybullet backend."""
+
+    yoke_mass_kg: Positive
+    link_radius_m: Positive
+    joint_limit_deg: Positive
+    collision_margin_m: NonNegative
+    collision_spheres: Annotated[Count, Field(ge=2)]
+    contact_stiffness_npm: Positive
+    contact_damping_nspm: NonNegative
+    pipe_friction: Positive
+    solver_iterations: Count
+    contact_erp: Annotated[NonNegative, Field(le=1.0)]
+    contact_breaking_threshold_m: Positive
+    encoder_velocity_window_s: Positive
+    pipe: SimPipeSpec
+
+
+class RobotFile(Section):
+    """The typed model of ``robot.yaml``."""
+
+    robot: RobotSpec
+    simulation: SimulationSpec
+
+
 @dataclass(frozen=True)
 class RobotParams:
-    """The robot description of ``robot.yaml`` (SI units; angles in degrees where named _deg).
+    """What the statics model and the controllers use of ``robot.yaml`` (SI units; angles in
+    degrees where named _deg): Table I, the drive/roll no-load speeds (rad/s) and the SEA data
+    (spring k_s Nm/rad, saturation torque Nm, no-load speed rad/s, spring travel rad).
 
-    The statics optimiser validates the physical ranges (see `crawler_model.statics`).
+    :class:`RobotFile` checks types and signs; the statics optimiser validates the physical
+    ranges (see `crawler_model.statics`).
     """
 
     gravity_mps2: float
@@ -113,6 +239,12 @@ class RobotParams:
     sprocket_radius_m: float
     free_angle_deg: tuple[float, float, float, float]
     joint_torque_limit_nm: float
+    drive_no_load_speed_radps: float
+    roll_no_load_speed_radps: float
+    sea_stiffness_nm_per_rad: float
+    sea_saturation_torque_nm: float
+    sea_no_load_speed_radps: float
+    sea_deflection_limit_rad: float
 
     @property
     def module_weight_n(self) -> float:
@@ -135,39 +267,36 @@ class RobotParams:
         return self.motors_per_module * self.saturation_torque_nm / self.sprocket_radius_m
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> RobotParams:
-        """Build from the parsed ``robot.yaml`` mapping.
+    def from_dict(cls, data: Any, source: str = ROBOT_YAML) -> RobotParams:
+        """Build from the parsed ``robot.yaml`` mapping (validated as :class:`RobotFile`).
 
         Raises:
-            ValueError: a key is missing or a list has the wrong length.
+            ValueError: a key is missing, unknown or out of range (the message names
+                ``source`` and the key).
         """
-
-        def get(key: str) -> Any:
-            return lookup(data, "robot." + key)
-
-        range_m = tuple(float(v) for v in get("pipe_diameter_range_m"))
-        free = tuple(float(v) for v in get("springs.free_angle_deg"))
-        if len(range_m) != 2 or len(free) != 4:
-            raise ValueError(
-                "robot.pipe_diameter_range_m needs 2 values and robot.springs.free_angle_deg 4 "
-                f"(got {len(range_m)} and {len(free)})"
-            )
+        robot = parse(RobotFile, data, source).robot
         return cls(
-            gravity_mps2=float(get("gravity_mps2")),
-            module_count=int(get("module.count")),
-            module_mass_kg=float(get("module.mass_kg")),
-            module_length_m=float(get("module.length_m")),
-            module_diameter_m=float(get("module.diameter_m")),
-            link_count=int(get("link.count")),
-            link_mass_kg=float(get("link.mass_kg")),
-            link_length_m=float(get("link.length_m")),
-            pipe_diameter_range_m=(range_m[0], range_m[1]),
-            design_pipe_diameter_m=float(get("design_pipe_diameter_m")),
-            motors_per_module=int(get("drive.motors_per_module")),
-            saturation_torque_nm=float(get("drive.saturation_torque_nm")),
-            sprocket_radius_m=float(get("drive.sprocket_radius_m")),
-            free_angle_deg=(free[0], free[1], free[2], free[3]),
-            joint_torque_limit_nm=float(get("springs.joint_torque_limit_nm")),
+            gravity_mps2=robot.gravity_mps2,
+            module_count=robot.module.count,
+            module_mass_kg=robot.module.mass_kg,
+            module_length_m=robot.module.length_m,
+            module_diameter_m=robot.module.diameter_m,
+            link_count=robot.link.count,
+            link_mass_kg=robot.link.mass_kg,
+            link_length_m=robot.link.length_m,
+            pipe_diameter_range_m=robot.pipe_diameter_range_m,
+            design_pipe_diameter_m=robot.design_pipe_diameter_m,
+            motors_per_module=robot.drive.motors_per_module,
+            saturation_torque_nm=robot.drive.saturation_torque_nm,
+            sprocket_radius_m=robot.drive.sprocket_radius_m,
+            free_angle_deg=robot.springs.free_angle_deg,
+            joint_torque_limit_nm=robot.springs.joint_torque_limit_nm,
+            drive_no_load_speed_radps=robot.drive.no_load_speed_radps,
+            roll_no_load_speed_radps=robot.roll.no_load_speed_radps,
+            sea_stiffness_nm_per_rad=robot.sea.spring_stiffness_nm_per_rad,
+            sea_saturation_torque_nm=robot.sea.saturation_torque_nm,
+            sea_no_load_speed_radps=robot.sea.no_load_speed_radps,
+            sea_deflection_limit_rad=robot.sea.deflection_limit_rad,
         )
 
     @classmethod
@@ -179,7 +308,4 @@ class RobotParams:
             ValueError: see `from_dict`.
         """
         name = ROBOT_YAML if path is None else path
-        try:
-            return cls.from_dict(load_yaml(name))
-        except ValueError as exc:
-            raise ValueError(f"{resolve_config(name)}: {exc}") from exc
+        return cls.from_dict(load_yaml(name), str(resolve_config(name)))

@@ -2,21 +2,71 @@
 passive joints and the statics solutions the SEA schedule and the load shares come from.
 
 One source for `omnicrawler run`, the launch plan and a bridge started by hand, so that the
-robot of a launched stack is the robot of the bringup.
+robot of a launched stack is the robot of the bringup. :class:`RunFile` is the typed model of
+``run.yaml``; :func:`load_run` reads and validates it.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Field
 
-from crawler_model import statics
-from crawler_model.config import RobotParams
+from crawler_model import geometry, statics
+from crawler_model.config import RobotParams, load_yaml, resolve_config
 from crawler_model.scenario import Scenario
+from crawler_model.schemas import Finite, Positive, Section, parse
 from crawler_msgs_py.names import PASSIVE_JOINTS, SEA_JOINTS
+
+RUN_YAML = "run.yaml"
+StaticsModel = Literal[statics.MODELS]  # type: ignore[valid-type]
+Margin = Annotated[Finite, Field(ge=1.0)]
+
+
+class SpringDesign(Section):
+    """``run.springs``: the statics case (model, μ, margin ≥ 1 on the torques) the torsion
+    springs are designed for, in a vertical pipe of the robot's design diameter."""
+
+    model: StaticsModel
+    mu: Positive
+    margin: Margin
+
+
+class SeaSchedule(Section):
+    """``run.sea_schedule``: how the SEA setpoints are scheduled for the scenario's pipe:
+    statics model, margin ≥ 1, and the model used where ``model`` does not apply."""
+
+    model: StaticsModel
+    margin: Margin
+    fallback_model: StaticsModel
+
+
+class RunConfig(Section):
+    """``run``: how ``omnicrawler run`` builds the robot and schedules the controllers."""
+
+    springs: SpringDesign
+    sea_schedule: SeaSchedule
+
+
+class RunFile(Section):
+    """The typed model of ``run.yaml``."""
+
+    run: RunConfig
+
+
+def load_run(path: str | Path = RUN_YAML) -> RunConfig:
+    """The ``run`` section of ``run.yaml`` (in `crawler_model.config.config_dir`, or a path).
+
+    Raises:
+        FileNotFoundError: the file is missing.
+        ValueError: a missing, unknown or bad key (the message names the file and the key).
+    """
+    return parse(RunFile, load_yaml(path), str(resolve_config(path))).run
 
 
 @dataclass(frozen=True)
@@ -64,18 +114,19 @@ def solve(
 
 
 def spring_joints(
-    params: RobotParams, design: dict[str, Any], diameter_m: float
+    params: RobotParams, design: SpringDesign | Mapping[str, Any], diameter_m: float
 ) -> dict[str, dict[str, float]]:
-    """SimBackend ``joints`` overrides for torsion springs designed as ``design`` (statics
-    model, μ, margin) in a vertical pipe of the robot's design diameter, with the paper's
-    stiffness k = τ/Δθ, wound up by the wind-up of a pipe of ``diameter_m``. Raises ValueError
-    if the design case is infeasible."""
-    case = statics.PipeCase(params.design_pipe_diameter_m, float(design["mu"]), 90.0, 0.0)
-    result, _ = solve(params, case, design["model"], design["model"], float(design["margin"]))
+    """SimBackend ``joints`` overrides for torsion springs designed as ``design`` (a
+    `SpringDesign`, or its mapping, validated) in a vertical pipe of the robot's design
+    diameter, with the paper's stiffness k = τ/Δθ, wound up by the wind-up of a pipe of
+    ``diameter_m`` (m). Raises ValueError for a bad design or an infeasible design case."""
+    spec = parse(SpringDesign, design, "run.springs")
+    case = statics.PipeCase(params.design_pipe_diameter_m, spec.mu, 90.0, 0.0)
+    result, _ = solve(params, case, spec.model, spec.model, spec.margin)
     k_deg = np.abs(
-        np.array(result.torque_nm) / np.array(statics.windup_deg(params, case.diameter_m))
+        np.array(result.torque_nm) / np.array(geometry.windup_deg(params, case.diameter_m))
     )
-    preload = k_deg * np.array(statics.windup_deg(params, diameter_m))
+    preload = k_deg * np.array(geometry.windup_deg(params, diameter_m))
     return {
         j: {"preload_nm": float(t), "stiffness_nm_per_rad": float(math.degrees(k))}
         for j, t, k in zip(PASSIVE_JOINTS, preload, k_deg, strict=True)
@@ -83,13 +134,16 @@ def spring_joints(
 
 
 def plant_joints(
-    params: RobotParams, run_config: dict[str, Any], scenario: Scenario, sea: str
+    params: RobotParams, run_config: RunConfig | Mapping[str, Any], scenario: Scenario, sea: str
 ) -> dict[str, dict[str, Any]]:
     """SimBackend ``joints`` overrides of the simulated robot: the run's spring design (unless
-    the scenario sets its own preloads) and, with ``sea='off'``, J2/J3 as passive springs."""
+    the scenario sets its own preloads) and, with ``sea='off'``, J2/J3 as passive springs.
+    ``run_config`` is a `RunConfig` or its mapping (validated). Raises ValueError (see
+    `spring_joints`)."""
+    run = parse(RunConfig, run_config, "run")
     joints: dict[str, dict[str, Any]] = {}
     if scenario.preload_from is None:
-        joints = spring_joints(params, run_config["springs"], scenario.start_diameter_m)
+        joints = spring_joints(params, run.springs, scenario.start_diameter_m)
     if sea == "off":
         for j in SEA_JOINTS:
             joints[j] = {**joints.get(j, {}), "mode": "spring"}

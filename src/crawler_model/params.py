@@ -1,14 +1,18 @@
 """Parameter schemas (pure): one table of :class:`ParamSpec` rows per node is the single source
-of its parameters' defaults, descriptions, ranges and flags. :func:`check_all` validates values
-against a table; `crawler_control.params.declare` puts a table on an rclpy node.
+of its parameters' defaults, descriptions, ranges and flags (the node's YAML holds the same
+defaults). :func:`check_all` validates values against a table, :func:`resolve` fills in the
+defaults (a core's ``Config.from_params`` builds on it); `crawler_control.params.declare` puts
+a table on an rclpy node.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, fields
+from typing import Any, TypeVar
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -64,3 +68,28 @@ def check_all(specs: Iterable[ParamSpec], values: dict[str, Any]) -> list[str]:
         elif (reason := spec.check(value)) is not None:
             errors.append(reason)
     return errors
+
+
+def defaults(specs: Iterable[ParamSpec]) -> dict[str, Any]:
+    """name -> default of every row of ``specs``."""
+    return {s.name: s.default for s in specs}
+
+
+def resolve(specs: Iterable[ParamSpec], values: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The defaults of ``specs`` with ``values`` (name -> value) on top, all checked.
+
+    Raises:
+        ValueError: "invalid parameters: ..." naming each bad or unknown parameter.
+    """
+    specs = tuple(specs)
+    out = {**defaults(specs), **(values or {})}
+    errors = check_all(specs, out)
+    if errors:
+        raise ValueError("invalid parameters: " + "; ".join(errors))
+    return out
+
+
+def from_fields(cls: type[T], values: Mapping[str, Any], prefix: str = "") -> T:
+    """The dataclass ``cls`` with each field ``f`` set to ``values[prefix + f]`` (a config whose
+    fields are named like its parameters)."""
+    return cls(**{f.name: values[prefix + f.name] for f in fields(cls)})  # type: ignore[arg-type]

@@ -2,26 +2,39 @@
 
 ``load_scenario("vertical_acrylic")`` reads ``config/scenarios/vertical_acrylic.yaml`` (found with
 `crawler_model.config.config_dir`); any existing path to a YAML file works as well, so users
-can write their own pipes. The format is described in docs/simulation.md.
+can write their own pipes. The format is described in docs/simulation.md; :class:`ScenarioFile`
+is its typed model (every key, its type and range).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import yaml
+from pydantic import Field, model_validator
 
+from crawler_model import statics
 from crawler_model.config import config_dir
 from crawler_model.pipes import PipePath
+from crawler_model.schemas import (
+    Finite,
+    Flag,
+    NonNegative,
+    Positive,
+    Section,
+    Text,
+    Vector3,
+    parse,
+)
 
 SCENARIO_DIR = "scenarios"
 
 
 class ScenarioError(ValueError):
-    """A scenario that cannot be found or read; the message lists the valid names."""
+    """A scenario that cannot be found or read: the message lists the valid names, or names
+    the file and the bad field."""
 
 
 def scenario_dir() -> Path:
@@ -66,96 +79,158 @@ class Scenario:
         return 2.0 * self.main.frame_at(self.start_s_m)[3]
 
 
-def _number(data: dict, key: str, what: str, default: float | None = None) -> float:
-    if key not in data:
-        if default is None:
-            raise ScenarioError(f"{what}.{key}: missing")
-        return default
-    try:
-        value = float(data[key])
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{what}.{key}: expected a number, got {data[key]!r}") from None
-    if not math.isfinite(value):
-        raise ScenarioError(f"{what}.{key}: must be finite")
-    return value
+class StraightSpec(Section):
+    """A straight piece of pipe, m."""
+
+    length_m: Positive
 
 
-def _mapping(data: Any, what: str) -> dict:
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{what}: expected a mapping, got {type(data).__name__}")
-    return data
+class TaperSpec(Section):
+    """A cone over ``length_m`` to ``to_diameter_m``, m."""
+
+    length_m: Positive
+    to_diameter_m: Positive
 
 
-def parse_scenario(data: dict[str, Any], name: str, source: Path | None = None) -> Scenario:
-    """Build a `Scenario` from the parsed YAML (top key ``scenario``).
+class BendSpec(Section):
+    """A bend by ``angle_deg`` (deg) of centre-line radius ``radius_m`` (m) turning
+    ``toward`` (a direction, world)."""
+
+    angle_deg: Positive
+    radius_m: Positive
+    toward: Vector3
+
+
+class SegmentSpec(Section):
+    """One of ``straight``, ``taper`` or ``bend``."""
+
+    straight: StraightSpec | None = None
+    taper: TaperSpec | None = None
+    bend: BendSpec | None = None
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> SegmentSpec:
+        if len(self.model_fields_set) != 1:
+            raise ValueError("expected exactly one of straight / taper / bend")
+        return self
+
+    def piece(self) -> dict[str, dict[str, Any]]:
+        """The `PipePath.build` form, e.g. ``{"straight": {"length_m": 0.9}}``."""
+        return self.model_dump(exclude_unset=True)
+
+
+class PipeSpec(Section):
+    """``scenario.pipe``: the main pipe from ``start_m`` (m, world) along ``direction``."""
+
+    diameter_m: Positive
+    start_m: Vector3 = (0.0, 0.0, 0.0)
+    direction: Vector3 = (0.0, 0.0, 1.0)
+    segments: Annotated[list[SegmentSpec], Field(min_length=1)]
+
+
+class BranchSpec(Section):
+    """``scenario.branches[i]``: a straight branch whose axis meets the main axis at ``at_m``
+    (m along the main pipe)."""
+
+    at_m: NonNegative
+    direction: Vector3 = (0.0, 0.0, 1.0)
+    diameter_m: Positive
+    length_m: Positive
+
+
+class PreloadSpec(Section):
+    """``scenario.robot.preload_from``: the statics case whose torques preload the joints."""
+
+    model: Literal[statics.MODELS] = "freebody"  # type: ignore[valid-type]
+    mu: Positive
+    margin: Annotated[Finite, Field(ge=1.0)] = 1.0
+
+
+class RobotStartSpec(Section):
+    """``scenario.robot``: where the robot starts (m along the main pipe, roll deg)."""
+
+    axial_position_m: NonNegative
+    roll_deg: Finite = 0.0
+    preload_from: PreloadSpec | None = None
+
+
+class ExpectSpec(Section):
+    """``scenario.expect``: what the simulation tests check (see test/test_sim_physics.py)."""
+
+    holds: Flag | None = None
+    crawl_speed_mps: Finite | None = None
+    min_advance_m: Finite | None = None
+    front_tilt_deg: Finite | None = None
+    passes_bend_s: Positive | None = None
+    front_contact_dip: Positive | None = None
+    stays_in_pipe_s: Positive | None = None
+
+
+class ScenarioSpec(Section):
+    """``scenario``: the world, its friction, the robot's start and the expectations."""
+
+    description: Text = ""
+    friction_mu: Positive
+    pipe: PipeSpec
+    branches: tuple[BranchSpec, ...] = ()
+    robot: RobotStartSpec
+    expect: ExpectSpec = ExpectSpec()
+
+
+class ScenarioFile(Section):
+    """The typed model of a scenario file."""
+
+    scenario: ScenarioSpec
+
+
+def parse_scenario(data: Any, name: str, source: Path | None = None) -> Scenario:
+    """Build a `Scenario` from the parsed YAML (top key ``scenario``); errors name ``source``
+    (else ``name``) and the field.
 
     Raises:
-        ScenarioError: a missing or bad field (the message names it).
+        ScenarioError: a missing, unknown or bad field, or a pipe that cannot be built.
     """
-    top = _mapping(_mapping(data, name).get("scenario"), f"{name}: scenario")
-    what = f"{name}: scenario"
-    mu = _number(top, "friction_mu", what)
-    if mu <= 0:
-        raise ScenarioError(f"{what}.friction_mu: must be > 0")
-    pipe = _mapping(top.get("pipe"), f"{what}.pipe")
+    where = str(source) if source is not None else name
+    spec = parse(ScenarioFile, data, where, ScenarioError).scenario
+    pipe = spec.pipe
     try:
         main = PipePath.build(
-            pipe.get("start_m", [0.0, 0.0, 0.0]),
-            pipe.get("direction", [0.0, 0.0, 1.0]),
-            _number(pipe, "diameter_m", f"{what}.pipe"),
-            pipe.get("segments", []),
+            pipe.start_m,
+            pipe.direction,
+            pipe.diameter_m,
+            [s.piece() for s in pipe.segments],
             name="pipe",
         )
         paths = [main]
-        for i, branch in enumerate(top.get("branches", []) or []):
-            branch = _mapping(branch, f"{what}.branches[{i}]")
-            at = _number(branch, "at_m", f"{what}.branches[{i}]")
-            origin = main.frame_at(at)[0]
+        for i, branch in enumerate(spec.branches):
             paths.append(
                 PipePath.build(
-                    origin,
-                    branch.get("direction", [0.0, 0.0, 1.0]),
-                    _number(branch, "diameter_m", f"{what}.branches[{i}]"),
-                    [
-                        {
-                            "straight": {
-                                "length_m": _number(branch, "length_m", f"{what}.branches[{i}]")
-                            }
-                        }
-                    ],
+                    main.frame_at(branch.at_m)[0],
+                    branch.direction,
+                    branch.diameter_m,
+                    [{"straight": {"length_m": branch.length_m}}],
                     name=f"branches[{i}]",
                 )
             )
-    except ValueError as exc:
-        if isinstance(exc, ScenarioError):
-            raise
-        raise ScenarioError(f"{what}: {exc}") from None
-    robot = _mapping(top.get("robot", {}), f"{what}.robot")
-    start = _number(robot, "axial_position_m", f"{what}.robot")
-    if not 0.0 <= start <= main.length_m:
+    except ValueError as exc:  # the geometry: PipePath names the field
+        raise ScenarioError(f"{where}: scenario.{exc}") from None
+    robot = spec.robot
+    if robot.axial_position_m > main.length_m:
         raise ScenarioError(
-            f"{what}.robot.axial_position_m = {start:g}: "
+            f"{where}: scenario.robot.axial_position_m = {robot.axial_position_m:g}: "
             f"must lie on the pipe (0..{main.length_m:g} m)"
         )
-    preload = robot.get("preload_from")
-    preload_from = None
-    if preload is not None:
-        preload = _mapping(preload, f"{what}.robot.preload_from")
-        preload_from = (
-            str(preload.get("model", "freebody")),
-            _number(preload, "mu", f"{what}.robot.preload_from"),
-            _number(preload, "margin", f"{what}.robot.preload_from", 1.0),
-        )
+    preload = robot.preload_from
     return Scenario(
         name=name,
-        description=str(top.get("description", "")).strip(),
-        mu=mu,
+        description=spec.description.strip(),
+        mu=spec.friction_mu,
         paths=tuple(paths),
-        start_s_m=start,
-        roll_deg=_number(robot, "roll_deg", f"{what}.robot", 0.0),
-        expect=dict(_mapping(top.get("expect", {}) or {}, f"{what}.expect")),
+        start_s_m=robot.axial_position_m,
+        roll_deg=robot.roll_deg,
+        expect=spec.expect.model_dump(exclude_none=True),
         source=source,
-        preload_from=preload_from,
+        preload_from=None if preload is None else (preload.model, preload.mu, preload.margin),
     )
 
 
