@@ -9,7 +9,8 @@ The pure controllers run in lockstep with SimBackend (`crawler_bringup.closed_lo
   μ 0.55 hold and climb 0.5 m (240 Hz);
 * bend_90 after aligning the roll to the bend plane, t_junction in the horizontal pipe (240 Hz).
 
-Prints ONE JSON object. ``--quick`` skips the bandwidth bisections, bend and T-junction.
+Prints ONE JSON object. ``--quick`` skips the bandwidth bisections, bend and T-junction;
+``--plot PNG`` draws the headline SEA climb (`crawler_bringup.plots.plot_climb`).
 Takes ~100 s (``--quick`` ~15 s) on one core of this machine.
 """
 
@@ -21,6 +22,7 @@ import math
 import sys
 import time
 from dataclasses import asdict, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -28,15 +30,18 @@ from crawler_bringup.closed_loop import (
     HEADLINE_SEA_SCHEDULE,
     HEADLINE_SPRINGS,
     SINGULAR_SEA_SCHEDULE,
+    build,
+    statics_load_share,
+)
+from crawler_bringup.control_experiments import (
     align_roll,
     bandwidth_hz,
-    build,
     sine_gain,
     speed_bound_hz,
-    statics_load_share,
     step_response,
     traction_loss,
 )
+from crawler_bringup.plots import plot_climb
 from crawler_control.sea_control import scheduled_setpoints
 from crawler_model.config import RobotParams
 from crawler_model.scenario import load_scenario
@@ -129,7 +134,7 @@ def singular() -> dict:
     return out
 
 
-def headline() -> dict:
+def headline(plot: Path | None = None) -> dict:
     out = {}
     spring = {
         "preload_from": SPRING_DESIGN,
@@ -161,9 +166,17 @@ def headline() -> dict:
     )
     loop.run(1.0)
     tr = loop.trace
-    x_hold = tr.axial_m[-1]
+    x_hold, t_crawl = tr.axial_m[-1], loop.backend.now_s()
     loop.crawl_mps = 0.1
     loop.run(5.5)
+    if plot is not None:
+        plot_climb(
+            tr,
+            plot,
+            "vertical_glossy, μ 0.55, SEAs scheduled for μ 0.55: hold 1 s, climb at 0.1 m/s",
+            commanded=(loop.crawl_mps, t_crawl),
+            setpoints=[(0.0, sched)],
+        )
     out["seas_mu_0.55"] = {
         "sea_setpoint_nm": sched.tolist(),
         "j1_j4_springs_nm": loop.backend.preload_nm[[0, 3]].tolist(),
@@ -218,6 +231,7 @@ def bend_and_junction() -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--quick", action="store_true", help="skip bisections, bend, junction")
+    parser.add_argument("--plot", type=Path, metavar="PNG", help="plot of the headline SEA climb")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     out: dict = {
@@ -226,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         "roll_vertical": roll("vertical_acrylic"),
         "roll_horizontal": roll("horizontal"),
         "singular_module": singular(),
-        "headline": headline(),
+        "headline": headline(args.plot),
     }
     if not args.quick:
         out |= bend_and_junction()

@@ -1,7 +1,8 @@
 """Control acceptance in closed loop: the pure controllers against the pybullet SimBackend.
 
 No ROS: `crawler_bringup.closed_loop` steps module_sync, roll_alignment and the SEA torque
-controller in lockstep with the backend (read → update → write → advance), deterministic.
+controller in lockstep with the backend (read → update → write → advance), deterministic; the
+experiments are `crawler_bringup.control_experiments`.
 Physics (= control) rates: SEA step and bandwidth 1 kHz (the torque loop's own rate); traction
 loss 500 Hz; roll alignment, the headline, bend and T-junction 240 Hz (measured: the same
 results within 0.3° / 0.5 mm / 0.001 m/s as at 1 kHz). The numbers behind every assertion are
@@ -18,14 +19,17 @@ from crawler_bringup.closed_loop import (
     HEADLINE_SEA_SCHEDULE,
     HEADLINE_SPRINGS,
     SINGULAR_SEA_SCHEDULE,
-    align_roll,
     build,
+    statics_load_share,
+)
+from crawler_bringup.control_experiments import (
+    align_roll,
     sine_gain,
     speed_bound_hz,
-    statics_load_share,
     step_response,
     traction_loss,
 )
+from crawler_bringup.plots import plot_climb
 from crawler_control.sea_control import scheduled_setpoints
 from crawler_model.config import RobotParams
 from crawler_model.scenario import load_scenario
@@ -159,7 +163,7 @@ def test_springs_for_mu_07_hold_at_07_and_slip_at_055(mu, holds):
         assert not tr.in_pipe[-1]
 
 
-def test_seas_scheduled_for_055_hold_and_climb_half_a_metre():
+def test_seas_scheduled_for_055_hold_and_climb_half_a_metre(tmp_path):
     sched = scheduled_setpoints(PARAMS, D, **HEADLINE_SEA_SCHEDULE).effort
     loop = build(
         "vertical_glossy",
@@ -173,7 +177,7 @@ def test_seas_scheduled_for_055_hold_and_climb_half_a_metre():
         x_hold = tr.axial_m[-1]
         loop.crawl_mps = 0.1
         loop.run(5.2)
-        torque = tr.array("sea_torque_nm", tr.window(1.0))
+        torque = tr.sea_torque_nm(tr.window(1.0))
     finally:
         loop.backend.stop()
     assert abs(x_hold) < 5e-3  # holds at μ 0.55
@@ -181,6 +185,8 @@ def test_seas_scheduled_for_055_hold_and_climb_half_a_metre():
     assert tr.speed_mps(2.0) == pytest.approx(0.1, abs=0.005)
     assert all(tr.in_pipe)
     assert np.abs(torque - sched).max() < 0.01  # the SEAs track the schedule while climbing
+    png = plot_climb(tr, tmp_path / "climb.png", commanded=(0.1, 1.0), setpoints=[(0.0, sched)])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # the closed-loop trace plots as a run
 
 
 # -- bend and T-junction ----------------------------------------------------------------------

@@ -81,7 +81,7 @@ def test_climb_at_the_commanded_speed(hz: float) -> None:
     try:
         rec = record(backend, 0.5)
         record(backend, 3.0, speed_mps=0.1, out=rec)
-        assert rec.mean_speed_mps(1.5) == pytest.approx(0.1, abs=0.01)
+        assert rec.speed_mps(1.5) == pytest.approx(0.1, abs=0.01)
         assert all(rec.in_pipe)
         assert np.all(rec.array("slip_mps")[-100:] == 0.0)
     finally:
@@ -93,7 +93,7 @@ def test_descend() -> None:
     try:
         rec = record(backend, 0.5)
         record(backend, 3.0, speed_mps=-0.1, out=rec)
-        assert rec.mean_speed_mps(1.5) == pytest.approx(-0.1, abs=0.01)
+        assert rec.speed_mps(1.5) == pytest.approx(-0.1, abs=0.01)
         assert all(rec.in_pipe)
     finally:
         backend.stop()
@@ -165,7 +165,7 @@ def test_scenario_runs_inside_the_pipe(name: str) -> None:
         assert all(rec.in_pipe)
         assert np.all(np.isfinite(rec.array("normal_n")))
         if "crawl_speed_mps" in expect:
-            assert rec.mean_speed_mps(2.0) == pytest.approx(speed, rel=0.1)
+            assert rec.speed_mps(2.0) == pytest.approx(speed, rel=0.1)
         if "min_advance_m" in expect:
             assert rec.axial_m[-1] - start >= expect["min_advance_m"]
         if "front_tilt_deg" in expect:

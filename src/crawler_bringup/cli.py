@@ -18,8 +18,10 @@ import numpy as np
 
 from crawler_bringup import run as run_command
 from crawler_bringup.errors import UsageError
-from crawler_model import statics
+from crawler_bringup.plots import plot_sweep
+from crawler_model import geometry, statics
 from crawler_model.config import RobotParams
+from crawler_model.sweep import Sweep, sweep
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_USAGE = 0, 1, 2
 SWEEP_MUS = (0.4, 0.55, 0.7, 0.9)
@@ -172,7 +174,7 @@ def _solution_text(params: RobotParams, r: statics.StaticsResult, args: argparse
 def _given_torques(args: argparse.Namespace, params: RobotParams, diameter: float) -> int:
     statics.check_margin(args.margin)
     torques = tuple(args.margin * t for t in args.torques)
-    k = statics.stiffness_from_torques(params, diameter, torques)
+    k = geometry.stiffness_from_torques(params, diameter, torques)
     holds_at = statics.holding_mu(
         params, diameter, torques, args.model, args.incline_deg, args.roll_deg
     )
@@ -181,8 +183,8 @@ def _given_torques(args: argparse.Namespace, params: RobotParams, diameter: floa
         "feasible": holds_at is not None,
         "diameter_m": diameter,
         "margin": args.margin,
-        "theta_deg": statics.theta_deg(params, diameter),
-        "windup_deg": statics.windup_deg(params, diameter),
+        "theta_deg": geometry.theta_deg(params, diameter),
+        "windup_deg": geometry.windup_deg(params, diameter),
         "friction_n": None,
         "normal_n": None,
         "torque_nm": torques,
@@ -215,7 +217,7 @@ def _sweep(args: argparse.Namespace, params: RobotParams) -> int:
         raise ValueError(f"step_mm = {step:g}: must be > 0")
     lo, hi = params.pipe_diameter_range_m
     diameters = np.arange(lo, hi + 1e-9, step * 1e-3)
-    sw = statics.sweep(
+    sw = sweep(
         params,
         diameters,
         args.mus,
@@ -226,7 +228,6 @@ def _sweep(args: argparse.Namespace, params: RobotParams) -> int:
         not args.any_sign,
     )
     if args.plot is not None:
-        args.plot.parent.mkdir(parents=True, exist_ok=True)
         plot_sweep(sw, args.plot)
     if args.json:
         print(json.dumps(sw.to_dict()))
@@ -240,7 +241,7 @@ def _sweep(args: argparse.Namespace, params: RobotParams) -> int:
     return EXIT_OK
 
 
-def _sweep_text(sw: statics.Sweep, args: argparse.Namespace) -> str:
+def _sweep_text(sw: Sweep, args: argparse.Namespace) -> str:
     def cell(v: float, fmt: str) -> str:
         return f"{'—':>8}" if np.isnan(v) else format(v, fmt)
 
@@ -261,39 +262,6 @@ def _sweep_text(sw: statics.Sweep, args: argparse.Namespace) -> str:
             stiff = "".join(" " + cell(v, "8.5f") for v in sw.stiffness_nm_per_deg[i, k])
             lines.append(f"{diameter * 1e3:7.1f}{tau}  {stiff}")
     return "\n".join(lines)
-
-
-def plot_sweep(sw: statics.Sweep, path: Path) -> None:
-    """Chart of joint torque (Nm) and stiffness (Nm/deg) vs pipe diameter (mm), one line per μ,
-    one column per joint, with the paper's published Ø75 mm design for reference (Agg backend).
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(13.0, 6.5), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(2, 4, sharex=True, sharey="row")
-    d_mm = sw.diameters_m * 1e3
-    for j in range(4):
-        top, bottom = axes[0, j], axes[1, j]
-        for k, mu in enumerate(sw.mus):
-            top.plot(d_mm, sw.torque_nm[:, k, j], label=f"μ = {mu:g}")
-            bottom.plot(d_mm, sw.stiffness_nm_per_deg[:, k, j])
-        top.plot(75.0, statics.PAPER_TORQUES_NM[j], "kx", label="paper, μ = 0.7")
-        bottom.plot(75.0, statics.PAPER_STIFFNESS_NM_PER_DEG[j], "kx")
-        top.set_title(f"J{j + 1}")
-        bottom.set_xlabel("pipe diameter D [mm]")
-        for ax in (top, bottom):
-            ax.grid(True, alpha=0.3)
-    axes[0, 0].set_ylabel("joint torque τ [Nm]")
-    axes[1, 0].set_ylabel("spring stiffness k [Nm/deg]")
-    axes[0, 0].legend(fontsize="small")
-    fig.suptitle(
-        f"Minimal joint torques and spring stiffness vs pipe diameter ({sw.model} model, "
-        f"incline {sw.incline_deg:g}°, roll {sw.roll_deg:g}°, margin {sw.margin:g}; "
-        "gaps = infeasible)"
-    )
-    fig.savefig(path, dpi=110)
 
 
 # ---------------------------------------------------------------------------------- registry

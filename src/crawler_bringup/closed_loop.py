@@ -5,39 +5,37 @@ One :meth:`ClosedLoop.step` is what the bridge and the nodes do per joint-state 
 handed to module_sync as the roll override), ``SeaTorqueController.update``, ``write``,
 ``advance`` by the control period, ``read``. It is deterministic and as fast as the backend.
 
-The measurements of docs/control.md ("Measured in closed loop") are functions here, so the
-acceptance tests (``test/test_closed_loop.py``) and ``bench/control_response.py`` run the same
-experiments: :func:`step_response`, :func:`sine_gain`, :func:`bandwidth_hz`, :func:`align_roll`,
-:func:`traction_loss`. :func:`build` puts a scenario, the controllers and their configurations
-together (:func:`module_sync_config`, :func:`sea_config`: robot.yaml and the cores' defaults).
+Every step is recorded (:func:`record_sample`) in the loop's ``trace``, a
+:class:`crawler_bringup.recorder.Recorder`. :func:`build` puts a scenario, the controllers and
+their configurations together (:func:`module_sync_config`, :func:`sea_config`: robot.yaml and the
+nodes' parameter defaults); the experiments on it are in :mod:`crawler_bringup.control_experiments`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
+from crawler_bringup.recorder import Recorder
 from crawler_control.module_sync import ModuleSync, ModuleSyncConfig
-from crawler_control.roll_alignment import Phase, RollAlignment, RollAlignmentConfig
-from crawler_control.sea_control import SeaConfig, SeaLimits, SeaTorqueController
+from crawler_control.roll_alignment import RollAlignment, RollAlignmentConfig
+from crawler_control.sea_control import SeaConfig, SeaTorqueController
 from crawler_model import statics
-from crawler_model.config import RobotParams, load_yaml
+from crawler_model.config import RobotParams
+from crawler_model.design import load_run
+from crawler_msgs_py.backend import BackendSample
 from crawler_msgs_py.messages import (
     BodyCommand,
     ModuleCommand,
     RobotCommand,
     SeaCommand,
     SeaSetpoint,
-    roll_about_axis,
 )
-from crawler_msgs_py.names import PASSIVE_JOINTS, SEA_JOINTS
 from crawler_sim_bridge.backend import SimBackend
-
-_SEA = [PASSIVE_JOINTS.index(j) for j in SEA_JOINTS]
 
 #: The paper's headline made physically consistent (docs/control.md, "The headline"), from the
 #: same config/run.yaml as ``omnicrawler run`` and ``make demo``: the robot's four springs are
@@ -45,7 +43,7 @@ _SEA = [PASSIVE_JOINTS.index(j) for j in SEA_JOINTS]
 #: J1/J4 and the SEA torque controller is scheduled with ``sea_schedule`` for μ 0.55
 #: (``scheduled_setpoints``); the drive feed-forward is shared by that case's statics normal
 #: forces (`statics_load_share`).
-_RUN = load_yaml("run.yaml")["run"]
+_RUN = load_run().model_dump()
 HEADLINE_SPRINGS: tuple[str, float, float] = (
     _RUN["springs"]["model"],
     float(_RUN["springs"]["mu"]),
@@ -64,43 +62,20 @@ SINGULAR_SEA_SCHEDULE: dict[str, Any] = {"mu": 0.35, "model": "paper", "margin":
 def module_sync_config(
     params: RobotParams | None = None, incline_deg: float = 90.0, **overrides: Any
 ) -> ModuleSyncConfig:
-    """ModuleSyncConfig for this robot: geometry, speed limits (robot.yaml) and the whole weight
-    component along a pipe of ``incline_deg`` as feed-forward, as the node builds it;
-    ``overrides`` replace fields (e.g. ``load_share``)."""
-    params = params or RobotParams.from_yaml()
-    data = load_yaml("robot.yaml")["robot"]
-    base = ModuleSyncConfig(
-        sprocket_radius_m=params.sprocket_radius_m,
-        module_diameter_m=params.module_diameter_m,
-        motors_per_module=params.motors_per_module,
-        max_drive_speed_radps=float(data["drive"]["no_load_speed_radps"]),
-        max_roll_speed_radps=float(data["roll"]["no_load_speed_radps"]),
-        load_n=params.total_weight_n * math.sin(math.radians(incline_deg)),
+    """ModuleSyncConfig as the node builds it from its parameter defaults for this robot
+    (geometry, speed limits), with the whole weight component along a pipe of ``incline_deg``
+    as feed-forward; ``overrides`` replace fields (e.g. ``load_share``)."""
+    base = ModuleSyncConfig.from_params(
+        {"load.incline_deg": incline_deg}, params or RobotParams.from_yaml()
     )
     return replace(base, **overrides)
 
 
 def sea_config(**limit_overrides: Any) -> SeaConfig:
-    """SeaConfig with the default gains and the hardware limits from robot.yaml, as the node
-    computes them; ``limit_overrides`` replace SeaLimits fields."""
-    robot = load_yaml("robot.yaml")["robot"]
-    sea = robot["sea"]
-    k_s = float(sea["spring_stiffness_nm_per_rad"])
-    limits = SeaLimits(
-        max_motor_torque_nm=float(sea["saturation_torque_nm"]),
-        setpoint_rate_nm_per_s=k_s * float(sea["no_load_speed_radps"]),
-        torque_limit_nm=float(robot["springs"]["joint_torque_limit_nm"]),
-        deflection_limit_rad=0.9 * float(sea["deflection_limit_rad"]),
-    )
-    return SeaConfig(k_s, limits=replace(limits, **limit_overrides))
-
-
-def speed_bound_hz(amplitude_nm: float) -> float:
-    """The motor-speed bound on the torque bandwidth for a sine of amplitude A (Nm):
-    f ≤ ω_max k_s / (2π A), with the SEA motor's no-load speed and k_s from robot.yaml."""
-    sea = load_yaml("robot.yaml")["robot"]["sea"]
-    rate = float(sea["no_load_speed_radps"]) * float(sea["spring_stiffness_nm_per_rad"])
-    return rate / (2.0 * math.pi * amplitude_nm)
+    """SeaConfig as the node builds it from its parameter defaults (the gains, and the hardware
+    limits from robot.yaml); ``limit_overrides`` replace SeaLimits fields."""
+    base = SeaConfig.from_params({}, RobotParams.from_yaml())
+    return replace(base, limits=replace(base.limits, **limit_overrides))
 
 
 def statics_load_share(
@@ -116,41 +91,20 @@ def statics_load_share(
     return n1, n2, n3
 
 
-@dataclass
-class Trace:
-    """Time series of a closed-loop run, one row per control step (SI units).
-
-    Ground truth of the simulation: axial position, roll about the start axis (from the IMU
-    orientation, unwrapped), normal forces, slip, the joint torques applied. What the
-    controllers saw or decided: SEA torque estimates and references, joint angles j1..j4,
-    traction flags.
-    """
-
-    t_s: list[float] = field(default_factory=list)
-    axial_m: list[float] = field(default_factory=list)
-    roll_rad: list[float] = field(default_factory=list)
-    normal_n: list[np.ndarray] = field(default_factory=list)
-    slip_mps: list[np.ndarray] = field(default_factory=list)
-    joint_torque_nm: list[np.ndarray] = field(default_factory=list)
-    joint_angle_rad: list[np.ndarray] = field(default_factory=list)
-    sea_torque_nm: list[np.ndarray] = field(default_factory=list)
-    sea_reference_nm: list[np.ndarray] = field(default_factory=list)
-    traction: list[tuple[bool, ...]] = field(default_factory=list)
-    in_pipe: list[bool] = field(default_factory=list)
-
-    def array(self, name: str, rows: slice = slice(None)) -> np.ndarray:
-        return np.array(getattr(self, name)[rows])
-
-    def window(self, t0: float, t1: float = math.inf) -> slice:
-        """Row slice of the samples with t0 ≤ t < t1."""
-        t = self.array("t_s")
-        return slice(int(np.searchsorted(t, t0 - 1e-9)), int(np.searchsorted(t, t1 - 1e-9)))
-
-    def speed_mps(self, t0: float, t1: float = math.inf) -> float:
-        """Mean axial speed between t0 and t1 (ground truth), m/s."""
-        w = self.window(t0, t1)
-        t, x = self.array("t_s", w), self.array("axial_m", w)
-        return float((x[-1] - x[0]) / (t[-1] - t[0]))
+def record_sample(
+    rec: Recorder, backend: SimBackend, sample: BackendSample, axis: np.ndarray, **values: Any
+) -> None:
+    """Append ``sample`` (just read from the started SimBackend ``backend``) to ``rec`` at the
+    backend's time, with the applied joint torques, whether the robot is in the pipe and
+    ``values``; the roll is measured about ``axis``."""
+    rec.add_sample(
+        backend.now_s(),
+        sample,
+        axis,
+        joint_torque_nm=backend.joint_torque_nm,
+        in_pipe=backend.robot_in_pipe(),
+        **values,
+    )
 
 
 class ClosedLoop:
@@ -177,11 +131,10 @@ class ClosedLoop:
         self.backend = backend
         self.module_sync, self.sea, self.roll = module_sync, sea, roll
         self.dt = control_dt_s
-        self.trace = Trace()
+        self.trace = Recorder()
         self.sample = backend.read()
         self.axis = backend.pipe_axis_at(self.sample.pose.position)[1]
         self.crawl_mps = 0.0
-        self._roll_last: float | None = None
 
     def step(self) -> None:
         """One control period: the body command (re-sent, as teleop does), the controllers on
@@ -204,36 +157,20 @@ class ClosedLoop:
         b.write(RobotCommand(module, sea))
         b.advance(self.dt)
         self.sample = b.read()
-        self._record()
+        status: dict[str, Any] = {}
+        if self.sea is not None:
+            status["sea_reference_nm"] = np.array(self.sea.status.reference_nm)
+        if self.module_sync is not None:
+            status["traction"] = self.module_sync.status.traction
+        record_sample(self.trace, b, self.sample, self.axis, **status)
 
-    def run(self, duration_s: float, each: Callable[[ClosedLoop], None] | None = None) -> Trace:
+    def run(self, duration_s: float, each: Callable[[ClosedLoop], None] | None = None) -> Recorder:
         """Step for ``duration_s``; ``each(loop)`` is called before every step."""
         for _ in range(round(duration_s / self.dt)):
             if each is not None:
                 each(self)
             self.step()
         return self.trace
-
-    def _record(self) -> None:
-        tr, b, s = self.trace, self.backend, self.sample
-        roll = roll_about_axis(s.imu.orientation, self.axis)
-        if self._roll_last is not None:  # unwrap
-            roll = self._roll_last + math.remainder(roll - self._roll_last, 2 * math.pi)
-        self._roll_last = roll
-        c = s.contacts
-        tr.t_s.append(b.now_s())
-        tr.axial_m.append(c.axial_position_m)
-        tr.roll_rad.append(roll)
-        tr.normal_n.append(np.asarray(c.normal_force_n))
-        tr.slip_mps.append(np.asarray(c.slip_velocity_mps))
-        tr.joint_torque_nm.append(b.joint_torque_nm)
-        tr.joint_angle_rad.append(s.state.select(PASSIVE_JOINTS))
-        tr.sea_torque_nm.append(s.state.select(PASSIVE_JOINTS, "effort")[_SEA])
-        if self.sea is not None:
-            tr.sea_reference_nm.append(np.array(self.sea.status.reference_nm))
-        if self.module_sync is not None:
-            tr.traction.append(self.module_sync.status.traction)
-        tr.in_pipe.append(b.robot_in_pipe())
 
 
 def build(
@@ -262,189 +199,15 @@ def build(
         sea = SeaTorqueController(sea_config())
         setpoint = backend.sea_hold_effort_nm if sea_setpoint_nm is None else sea_setpoint_nm
         sea.set_setpoint(SeaSetpoint(effort=np.asarray(setpoint, dtype=float)))
-    roll = RollAlignment(RollAlignmentConfig(pipe_axis=tuple(axis))) if roll_alignment else None
+    roll = (
+        RollAlignment(RollAlignmentConfig.from_params({"pipe_axis": [float(v) for v in axis]}))
+        if roll_alignment
+        else None
+    )
     return ClosedLoop(
         backend,
         module_sync=sync,
         sea=sea,
         roll=roll,
         control_dt_s=1.0 / (control_hz or physics_hz),
-    )
-
-
-@dataclass(frozen=True)
-class StepResult:
-    """One SEA's response to a setpoint step: 10–90 % rise time (s), overshoot and
-    steady-state error (fractions of the step; the error is the mean over the last 0.1 s)."""
-
-    before_nm: float
-    after_nm: float
-    rise_s: float
-    overshoot: float
-    steady_state_error: float
-
-
-def step_response(
-    loop: ClosedLoop, before_nm: np.ndarray, after_nm: np.ndarray, duration_s: float = 0.4
-) -> list[StepResult]:
-    """Step both SEA setpoints from ``before_nm`` (where they are) to ``after_nm`` and measure
-    the estimated spring torques over ``duration_s``. Returns J2, J3."""
-    assert loop.sea is not None
-    t0 = loop.backend.now_s()
-    loop.sea.set_setpoint(SeaSetpoint(effort=np.asarray(after_nm, dtype=float)))
-    tr = loop.run(duration_s)
-    w = tr.window(t0)
-    t, y = tr.array("t_s", w) - t0, tr.array("sea_torque_nm", w)
-    out = []
-    for k in range(len(SEA_JOINTS)):
-        a, b = float(before_nm[k]), float(after_nm[k])
-        n = (y[:, k] - a) / (b - a)
-        rise = (
-            float(t[np.argmax(n >= 0.9)] - t[np.argmax(n >= 0.1)]) if n.max() >= 0.9 else math.inf
-        )
-        final = float(np.mean(y[t > duration_s - 0.1, k]))
-        out.append(
-            StepResult(a, b, rise, max(0.0, float(n.max()) - 1.0), abs(final - b) / abs(b - a))
-        )
-    return out
-
-
-def sine_gain(
-    loop: ClosedLoop, base_nm: np.ndarray, amplitude_nm: float, freq_hz: float, cycles: int = 4
-) -> np.ndarray:
-    """Gain |τ| / A of both SEAs for the setpoint base + A sin(2π f t): the fundamental of the
-    estimated torque over the last ``cycles`` periods (after ≥ 0.3 s of settling), then the
-    setpoint back to base for 0.15 s. Returns J2, J3."""
-    assert loop.sea is not None
-    sea, base = loop.sea, np.asarray(base_nm, dtype=float)
-    t0 = loop.backend.now_s()
-    periods = math.ceil(0.3 * freq_hz) + cycles
-    omega = 2.0 * math.pi * freq_hz
-
-    def drive(lp: ClosedLoop) -> None:
-        t = lp.backend.now_s() - t0
-        sea.set_setpoint(SeaSetpoint(effort=base + amplitude_nm * math.sin(omega * t)))
-
-    tr = loop.run(periods / freq_hz, drive)
-    w = tr.window(t0 + (periods - cycles) / freq_hz)
-    t, y = tr.array("t_s", w) - t0, tr.array("sea_torque_nm", w)
-    basis = np.column_stack([np.sin(omega * t), np.cos(omega * t), np.ones_like(t)])
-    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
-    sea.set_setpoint(SeaSetpoint(effort=base))
-    loop.run(0.15)
-    return np.hypot(coef[0], coef[1]) / amplitude_nm
-
-
-def bandwidth_hz(
-    loop: ClosedLoop,
-    base_nm: np.ndarray,
-    amplitude_nm: float,
-    lo_hz: float,
-    hi_hz: float,
-    rel_tol: float = 0.05,
-) -> float:
-    """−3 dB frequency (gain 1/√2, the lower of J2/J3) between ``lo_hz`` (gain above) and
-    ``hi_hz`` (below), by bisection on a log scale to ``rel_tol``. Raises ValueError if the
-    bracket does not hold."""
-
-    def gain(f: float) -> float:
-        return float(sine_gain(loop, base_nm, amplitude_nm, f).min())
-
-    half = 1.0 / math.sqrt(2.0)
-    if gain(lo_hz) < half or gain(hi_hz) >= half:
-        raise ValueError(f"−3 dB point not within [{lo_hz}, {hi_hz}] Hz at A = {amplitude_nm} Nm")
-    while hi_hz / lo_hz > 1.0 + rel_tol:
-        mid = math.sqrt(lo_hz * hi_hz)
-        if gain(mid) >= half:
-            lo_hz = mid
-        else:
-            hi_hz = mid
-    return math.sqrt(lo_hz * hi_hz)
-
-
-@dataclass(frozen=True)
-class RollResult:
-    """Roll alignment: final phase, time to done (s, None if not done), final error and
-    overshoot past the target (deg, from the trace's IMU roll), the smallest normal force of
-    each module and the axial drift (mm) while it ran."""
-
-    phase: str
-    done_s: float | None
-    error_deg: float
-    overshoot_deg: float
-    min_normal_n: tuple[float, ...]
-    axial_drift_mm: float
-
-
-def align_roll(loop: ClosedLoop, target_rad: float, timeout_s: float = 15.0) -> RollResult:
-    """Engage roll alignment to the absolute roll ``target_rad`` and run until it finishes
-    (plus 0.5 s to see the robot come to rest) or ``timeout_s``; the crawl command stays 0."""
-    assert loop.roll is not None
-    loop.crawl_mps = 0.0
-    tr = loop.trace
-    start_roll, start_x, t0 = tr.roll_rad[-1], tr.axial_m[-1], loop.backend.now_s()
-    loop.roll.engage(target_rad)
-    done = None
-    while loop.backend.now_s() - t0 < timeout_s and loop.roll.phase is Phase.ALIGNING:
-        loop.step()
-    if loop.roll.phase is Phase.DONE:
-        done = loop.backend.now_s() - t0
-    loop.run(0.5)
-    w = tr.window(t0)
-    roll = tr.array("roll_rad", w)
-    target = start_roll + math.remainder(target_rad - start_roll, 2 * math.pi)
-    sense = 1.0 if target >= start_roll else -1.0
-    return RollResult(
-        loop.roll.phase.value,
-        done,
-        math.degrees(target - roll[-1]),
-        max(0.0, math.degrees(float((sense * (roll - target)).max()))),
-        tuple(float(v) for v in tr.array("normal_n", w).min(axis=0)),
-        1000.0 * (tr.axial_m[-1] - start_x),
-    )
-
-
-@dataclass(frozen=True)
-class TractionLossResult:
-    """Module ``module`` without traction from ``t0_s`` for ``duration_s`` while crawling at
-    ``command_mps``: mean speed before (1 s), in and after (from 0.3 s after) the window, the
-    time until module_sync flagged it (s, None if never), whether another module was flagged
-    in the window, and whether the robot stayed in the pipe."""
-
-    command_mps: float
-    speed_before_mps: float
-    speed_window_mps: float
-    speed_after_mps: float
-    detect_s: float | None
-    others_flagged: bool
-    in_pipe: bool
-
-
-def traction_loss(
-    loop: ClosedLoop, module: int, speed_mps: float, duration_s: float = 2.0, after_s: float = 1.0
-) -> TractionLossResult:
-    """Crawl at ``speed_mps`` (1 s to get going, 1 s measured), take module ``module``'s
-    traction away for ``duration_s`` (``SimBackend.set_traction``), give it back, crawl on for
-    ``after_s``."""
-    b, tr = loop.backend, loop.trace
-    loop.crawl_mps = speed_mps
-    loop.run(2.0)
-    t1 = b.now_s()
-    b.set_traction(module, False)
-    loop.run(duration_s)
-    b.set_traction(module, True)
-    t2 = b.now_s()
-    loop.run(after_s)
-    w = tr.window(t1, t2)
-    lost = [not f[module] for f in tr.traction[w]]
-    others = [not all(f[:module] + f[module + 1 :]) for f in tr.traction[w]]
-    first = next((i for i, x in enumerate(lost) if x), None)
-    return TractionLossResult(
-        speed_mps,
-        tr.speed_mps(t1 - 1.0, t1),
-        tr.speed_mps(t1, t2),
-        tr.speed_mps(t2 + 0.3),
-        None if first is None else tr.t_s[w][first] - t1,
-        any(others),
-        all(tr.in_pipe),
     )

@@ -1,6 +1,6 @@
 """What a run did, from the contract topics (pure): the climb from ground truth
-(:class:`ClimbMonitor`), the SEA torque tracking (:class:`TorqueTracking`) and a one-line
-:func:`verdict`."""
+(:class:`ClimbMonitor`, its samples kept in a :class:`crawler_bringup.recorder.Recorder`), the SEA
+torque tracking (:class:`TorqueTracking`) and a one-line :func:`verdict`."""
 
 from __future__ import annotations
 
@@ -10,8 +10,9 @@ from typing import Any
 
 import numpy as np
 
+from crawler_bringup.recorder import Recorder
 from crawler_msgs_py.messages import ContactTruth, Diagnostic, Level, RobotState
-from crawler_msgs_py.names import MODULES, PASSIVE_JOINTS, SEA_JOINTS
+from crawler_msgs_py.names import MODULES, SEA_JOINTS
 
 FALL_THRESHOLD_M = 0.05
 CONTACT_LOST_N = 0.05  # total wall normal force below this = no contact, N
@@ -20,7 +21,8 @@ CONTACT_LOST_S = 0.1  # ... for this long (after contact was made) = lost the wa
 
 @dataclass
 class ClimbMonitor:
-    """Climb figures from ground truth, fed sample by sample (pure).
+    """Climb figures from ground truth, fed sample by sample (pure); the samples go to
+    ``recorder`` (:class:`crawler_bringup.recorder.Recorder`).
 
     ``climbed_m`` is the newest axial displacement of ``base_link`` (+ = toward module 1, up in a
     vertical pipe). Slip per module is the time integral of its slip velocity; ``max_slip_m``
@@ -37,13 +39,11 @@ class ClimbMonitor:
     fall_threshold_m: float = FALL_THRESHOLD_M
     contact_lost_n: float = CONTACT_LOST_N
     contact_lost_s: float = CONTACT_LOST_S
-    t_s: list[float] = field(default_factory=list)
-    axial_m: list[float] = field(default_factory=list)
-    normal_n: list[np.ndarray] = field(default_factory=list)
-    state_t_s: list[float] = field(default_factory=list)
-    joint_torque_nm: list[np.ndarray] = field(default_factory=list)
+    recorder: Recorder = field(default_factory=Recorder)
     _state_stamp_s: float | None = None
     _pending: ContactTruth | None = None
+    _first_t_s: float | None = None
+    _last_t_s: float | None = None
     _slip_m: np.ndarray = field(default_factory=lambda: np.zeros(len(MODULES)))
     _max_slip_m: float = 0.0
     _best_m: float = -math.inf
@@ -54,6 +54,18 @@ class ClimbMonitor:
     _contact_lost_at_s: float | None = None
     _diagnostics: dict[str, Diagnostic] = field(default_factory=dict)
 
+    @property
+    def t_s(self) -> list[float]:
+        """Times of the ground-truth samples, s."""
+        rec = self.recorder
+        return rec.array("t_s", rec.has("axial_m")).tolist()
+
+    @property
+    def axial_m(self) -> list[float]:
+        """Axial displacement of the ground-truth samples, m."""
+        rec = self.recorder
+        return rec.array("axial_m", rec.has("axial_m")).tolist()
+
     def set_time(self, t_s: float) -> None:
         """The stamp of the newest state. It dates the ground-truth sample of the same cycle,
         which carries no stamp and may arrive before or after its state."""
@@ -63,23 +75,25 @@ class ClimbMonitor:
             self.add_contacts(pending)
 
     def add_state(self, state: RobotState) -> None:
-        """A state for the joint-torque record (also dates ground truth, see `set_time`)."""
-        self.state_t_s.append(state.stamp_s)
-        self.joint_torque_nm.append(state.select(PASSIVE_JOINTS, "effort"))
+        """A state for the joint record (also dates ground truth, see `set_time`)."""
+        self.recorder.add_state(state.stamp_s, state)
         self.set_time(state.stamp_s)
 
     def add_contacts(self, contacts: ContactTruth, t_s: float | None = None) -> None:
         """One ground-truth sample at ``t_s`` (default: the newest state stamp not used yet;
         without one the sample waits for the next state)."""
         t = self._state_stamp_s if t_s is None else t_s
-        if t is None or (self.t_s and t <= self.t_s[-1]):
+        last = self._last_t_s
+        if t is None or (last is not None and t <= last):
             self._pending = contacts
             return
-        if self.t_s:
-            self._slip_m += contacts.slip_velocity_mps * (t - self.t_s[-1])
+        if last is not None:
+            self._slip_m += contacts.slip_velocity_mps * (t - last)
             self._max_slip_m = max(self._max_slip_m, float(np.max(np.abs(self._slip_m))))
+        else:
+            self._first_t_s = t
         x = contacts.axial_position_m
-        t0 = max(self.t_s[0] if self.t_s else t, self.speed_from_s)
+        t0 = max(self._first_t_s, self.speed_from_s)
         progress = x - min(self.speed_mps, 0.0) * max(t - t0, 0.0)
         self._best_m = max(self._best_m, progress)
         self._drawdown_m = max(self._drawdown_m, self._best_m - progress)
@@ -95,9 +109,8 @@ class ClimbMonitor:
             and t - self._no_contact_since_s >= self.contact_lost_s
         ):
             self._contact_lost_at_s = self._no_contact_since_s
-        self.t_s.append(t)
-        self.axial_m.append(x)
-        self.normal_n.append(contacts.normal_force_n)
+        self._last_t_s = t
+        self.recorder.add_contacts(t, contacts)
 
     def add_diagnostic(self, entry: Diagnostic, t_s: float) -> None:
         if entry.level >= Level.WARN and entry.level != Level.STALE:
@@ -116,18 +129,19 @@ class ClimbMonitor:
             )
         if self._contact_lost_at_s is not None:
             out.append(f"lost wall contact at t = {self._contact_lost_at_s:.3f} s")
-        if not self.t_s:
+        if self._last_t_s is None:
             out.append("no ground truth received (backend without ground truth?)")
         return out
 
     def report(self) -> dict[str, Any]:
         """climbed_m, mean_speed_mps (over the observed window from ``speed_from_s``),
         max_slip_m, fell, faults."""
-        climbed = self.axial_m[-1] if self.axial_m else 0.0
-        first = int(np.searchsorted(self.t_s, self.speed_from_s - 1e-9))
-        first = min(first, max(len(self.t_s) - 1, 0))
-        span = self.t_s[-1] - self.t_s[first] if len(self.t_s) > 1 else 0.0
-        moved = climbed - self.axial_m[first] if self.axial_m else 0.0
+        t, x = self.t_s, self.axial_m
+        climbed = x[-1] if x else 0.0
+        first = int(np.searchsorted(t, self.speed_from_s - 1e-9))
+        first = min(first, max(len(t) - 1, 0))
+        span = t[-1] - t[first] if len(t) > 1 else 0.0
+        moved = climbed - x[first] if x else 0.0
         return {
             "climbed_m": round(climbed, 6),
             "mean_speed_mps": round(moved / span, 6) if span > 0 else 0.0,

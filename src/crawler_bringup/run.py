@@ -327,8 +327,9 @@ def handler(args: argparse.Namespace) -> int:
         progress.finish()
     report = result.report
     if args.plot is not None:
+        monitor = result.monitor
         plot_climb(
-            result.monitor,
+            monitor.recorder,
             args.plot,
             f"{report['scenario']}, SEAs {report['sea']}: "
             + (
@@ -337,8 +338,10 @@ def handler(args: argparse.Namespace) -> int:
                 else "joy script"
             )
             + f" ({report['backend']}, {report['mode']})",
-            result.tracking,
-            commanded=report["speed_cmd_mps"] is not None,
+            commanded=None
+            if report["speed_cmd_mps"] is None
+            else (monitor.speed_mps, monitor.speed_from_s),
+            setpoints=result.tracking.setpoints,
         )
         report["plot"] = str(args.plot)
     print(json.dumps(report) if args.json else _human(report))

@@ -8,7 +8,8 @@
 - :class:`RunRecorder`: listens to ground truth, joint states, IMU, SEA setpoints and
   ``/diagnostics`` (from the second state on: until the first has been answered, the
   controllers rightly report that they are waiting for it) and feeds the pure
-  :class:`crawler_bringup.monitor.ClimbMonitor` and :class:`crawler_bringup.monitor.TorqueTracking`.
+  :class:`crawler_bringup.monitor.ClimbMonitor` (which keeps the time series in its
+  :class:`crawler_bringup.recorder.Recorder`) and :class:`crawler_bringup.monitor.TorqueTracking`.
 
 The first two are driven by ``joint_states`` (the bridge's cycle), not by timers, so that a
 lockstep run does the same thing at the same sim time on every run.
@@ -108,7 +109,7 @@ class JoyReplayer(Node):
 
 
 class RunRecorder(Node):
-    """Feeds ``monitor`` and ``tracking`` from the contract topics (joint torques for the plot
+    """Feeds ``monitor`` and ``tracking`` from the contract topics (joint states for the record
     every ``state_period_s`` of sim time, everything else every sample); keeps the newest IMU
     orientation; counts what it could not parse."""
 
@@ -169,7 +170,7 @@ class RunRecorder(Node):
         torques = self._sea_torques(msg)
         if torques is not None:
             self.tracking.add(stamp, torques)
-        # Every stamp dates the contacts; the joint torques are only plotted: sample them.
+        # Every stamp dates the contacts; the joint states are only plotted: sample them.
         if stamp < self._next_state_s:
             self.monitor.set_time(stamp)
             return

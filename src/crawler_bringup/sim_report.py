@@ -2,10 +2,12 @@
 
 * `crawl_command`: the small open-loop command the tests use — all drives at v/r, the weight
   feed-forward shared by normal force (ground truth), the SEAs holding their start preload.
-* `record`: run a backend under that command and keep the time series (a `Record`).
+* `record`: run a backend under that command and keep the time series (a
+  `crawler_bringup.recorder.Recorder`).
 * `statics_check`: compare a settled vertical hold with the free-body statics model
-  (`crawler_model.statics.freebody_system`) in both directions.
-* `plot_climb`: height, per-module normal force and joint torques against time.
+  (`crawler_model.equilibrium.freebody_system`) in both directions.
+* ``--plot``: height, per-module normal force and joint torques against time
+  (`crawler_bringup.plots.plot_climb`).
 
 ``python -m crawler_bringup.sim_report --snapshot docs/img/vertical_acrylic.png --plot
 docs/img/climb.png --tables`` regenerates the pictures and prints the tables of the docs.
@@ -17,19 +19,16 @@ import argparse
 import json
 import math
 import sys
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from crawler_model import statics
-from crawler_msgs_py.messages import (
-    ModuleCommand,
-    RobotCommand,
-    SeaCommand,
-    roll_about_axis,
-)
-from crawler_msgs_py.names import DRIVE_JOINTS, MODULES, PASSIVE_JOINTS, SEA_JOINTS
+from crawler_bringup.closed_loop import record_sample
+from crawler_bringup.plots import plot_climb
+from crawler_bringup.recorder import Recorder
+from crawler_model import equilibrium, geometry, statics
+from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand
+from crawler_msgs_py.names import DRIVE_JOINTS, MODULES, PASSIVE_JOINTS
 from crawler_sim_bridge.backend import SimBackend
 
 
@@ -72,30 +71,6 @@ def crawl_command(
     )
 
 
-@dataclass
-class Record:
-    """Time series of a run, one row per control step (SI units)."""
-
-    t_s: list[float] = field(default_factory=list)
-    axial_m: list[float] = field(default_factory=list)
-    roll_rad: list[float] = field(default_factory=list)
-    normal_n: list[np.ndarray] = field(default_factory=list)
-    traction_n: list[np.ndarray] = field(default_factory=list)
-    slip_mps: list[np.ndarray] = field(default_factory=list)
-    joint_torque_nm: list[np.ndarray] = field(default_factory=list)
-    sea_estimate_nm: list[np.ndarray] = field(default_factory=list)
-    in_pipe: list[bool] = field(default_factory=list)
-
-    def array(self, name: str) -> np.ndarray:
-        return np.array(getattr(self, name))
-
-    def mean_speed_mps(self, after_s: float) -> float:
-        """Mean axial speed from ``after_s`` to the end, m/s."""
-        t, x = self.array("t_s"), self.array("axial_m")
-        k = int(np.searchsorted(t, after_s))
-        return float((x[-1] - x[k]) / (t[-1] - t[k]))
-
-
 def record(
     backend: SimBackend,
     duration_s: float,
@@ -103,15 +78,14 @@ def record(
     speed_mps: float = 0.0,
     roll_radps: float = 0.0,
     feedforward: bool = True,
-    out: Record | None = None,
-) -> Record:
+    out: Recorder | None = None,
+) -> Recorder:
     """Run ``backend`` (started) for ``duration_s`` under `crawl_command`, re-sent every
-    ``control_dt_s`` with the latest normal forces; appends to ``out`` if given."""
-    rec = out if out is not None else Record()
+    ``control_dt_s`` with the latest normal forces; appends to ``out`` if given (the roll about
+    the pipe axis where this call starts)."""
+    rec = out if out is not None else Recorder()
     sample = backend.read()
     axis = backend.pipe_axis_at(sample.pose.position)[1]
-    last = rec.roll_rad[-1] if rec.roll_rad else None
-    sea = [PASSIVE_JOINTS.index(j) for j in SEA_JOINTS]
     for _ in range(round(duration_s / control_dt_s)):
         backend.write(
             crawl_command(
@@ -120,20 +94,7 @@ def record(
         )
         backend.advance(control_dt_s)
         sample = backend.read()
-        roll = roll_about_axis(sample.imu.orientation, axis)
-        if last is not None:  # unwrap
-            roll = last + math.remainder(roll - last, 2 * math.pi)
-        last = roll
-        c = sample.contacts
-        rec.t_s.append(backend.now_s())
-        rec.axial_m.append(c.axial_position_m)
-        rec.roll_rad.append(roll)
-        rec.normal_n.append(c.normal_force_n)
-        rec.traction_n.append(c.traction_force_n)
-        rec.slip_mps.append(c.slip_velocity_mps)
-        rec.joint_torque_nm.append(backend.joint_torque_nm)
-        rec.sea_estimate_nm.append(sample.state.select(PASSIVE_JOINTS, "effort")[sea])
-        rec.in_pipe.append(backend.robot_in_pipe())
+        record_sample(rec, backend, sample, axis)
     return rec
 
 
@@ -146,9 +107,9 @@ def statics_check(backend: SimBackend) -> dict[str, list[float]]:
     the joint torques τ_model. Returns per-module and per-joint lists (N, Nm).
     """
     params = backend.model.robot
-    ch = statics.chain(params, backend.diameter_m)
+    ch = geometry.chain(params, backend.diameter_m)
     case = statics.PipeCase(backend.diameter_m, backend.mu, 90.0, backend.scenario.roll_deg)
-    a, b = statics.freebody_system(params, ch, statics.gravity_xy(params, case))
+    a, b = equilibrium.freebody_system(params, ch, statics.gravity_xy(params, case))
     n_mod, n_j = len(MODULES), len(PASSIVE_JOINTS)
     cols_f = list(range(n_mod))
     cols_n = list(range(n_mod, 3 * n_mod))
@@ -181,44 +142,6 @@ def statics_check(backend: SimBackend) -> dict[str, list[float]]:
     }
 
 
-def plot_climb(rec: Record, path: str | Path, title: str = "") -> Path:
-    """Height, per-module normal force and joint torques against time, one PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    t = rec.array("t_s")
-    fig, (ax_h, ax_n, ax_t) = plt.subplots(3, 1, sharex=True, figsize=(7.0, 7.5))
-    ax_h.plot(t, 1000 * rec.array("axial_m"), color="k")
-    ax_h.set_ylabel("height climbed (mm)")
-    ax_h.grid(True, alpha=0.3)
-    normal = rec.array("normal_n")
-    for i, m in enumerate(MODULES):
-        ax_n.plot(t, normal[:, i], label=m)
-    ax_n.set_ylabel("wall normal force (N)")
-    ax_n.legend(loc="upper right", ncol=3)
-    ax_n.grid(True, alpha=0.3)
-    torque = rec.array("joint_torque_nm")
-    for j, name in enumerate(PASSIVE_JOINTS):
-        ax_t.plot(t, torque[:, j], label=name)
-    est = rec.array("sea_estimate_nm")
-    for k in range(len(SEA_JOINTS)):
-        ax_t.plot(t, est[:, k], ls=":", color="grey", label=None if k else "SEA encoder estimates")
-    ax_t.set_ylabel("joint torque (Nm)")
-    ax_t.set_xlabel("sim time (s)")
-    ax_t.legend(loc="upper right", ncol=3, fontsize="small")
-    ax_t.grid(True, alpha=0.3)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
-
-
 def _hold_drift_mm(
     mu: float, preload_from: tuple[str, float, float], hz: float, settle_s: float, hold_s: float
 ) -> tuple[float, bool]:
@@ -233,8 +156,7 @@ def _hold_drift_mm(
     try:
         rec = record(backend, settle_s + hold_s)
         x = rec.array("axial_m")
-        k = int(np.searchsorted(rec.array("t_s"), settle_s))
-        return 1000.0 * float(x[-1] - x[k]), all(rec.in_pipe)
+        return 1000.0 * float(x[-1] - x[rec.window(settle_s).start]), all(rec.in_pipe)
     finally:
         backend.stop()
 
@@ -249,11 +171,11 @@ def slip_scan(model: str, mus: list[float], hz: float = 1000.0) -> list[dict[str
     return rows
 
 
-def _run(scenario: str, hz: float, steps: list[tuple[float, dict]], **kwargs) -> Record:
+def _run(scenario: str, hz: float, steps: list[tuple[float, dict]], **kwargs) -> Recorder:
     backend = SimBackend(scenario, physics_hz=hz, **kwargs)
     backend.start()
     try:
-        rec = Record()
+        rec = Recorder()
         for duration, command in steps:
             record(backend, duration, out=rec, **command)
         return rec
@@ -279,11 +201,11 @@ def _acceptance(hz: float) -> dict:
                 [(0.5, {"feedforward": ff}), (3.0, {"speed_mps": 0.1, "feedforward": ff})],
             )
             out[f"climb_{rate:g}hz_ff_{ff}"] = {
-                "mean_speed_mps": rec.mean_speed_mps(1.5),
+                "mean_speed_mps": rec.speed_mps(1.5),
                 "max_slip_mps": float(rec.array("slip_mps").max()),
             }
         rec = _run("vertical_acrylic", rate, [(0.5, {}), (3.0, {"speed_mps": -0.1})])
-        out[f"descend_{rate:g}hz"] = {"mean_speed_mps": rec.mean_speed_mps(1.5)}
+        out[f"descend_{rate:g}hz"] = {"mean_speed_mps": rec.speed_mps(1.5)}
     rec = _run("vertical_acrylic", hz, [(1.0, {"speed_mps": 0.1})], mu=0.35)
     inside = np.array(rec.in_pipe)
     out["low_mu_0.35"] = {
