@@ -1,8 +1,11 @@
-"""The bridge node in-process over the real SimBackend (pybullet DIRECT, vertical Ø75 mm pipe).
+"""The bridge node in-process over a FakeBackend: what it writes to the backend and publishes.
 
-Every test drives the bridge through the contract topics with a probe node on the same
-executor and asserts what the robot physically did (encoder velocities, SEA motor torque) or
-what the bridge reported on /diagnostics.
+Every test drives the bridge through the contract topics (and the ``enable`` service) with a
+probe node on the same executor and asserts on the RobotCommand the bridge WROTE to the backend
+in each cycle (gated: zero after a watchdog timeout, an e-stop or a disarm), on the backend hooks
+it called, and on what it published (states, /clock, /diagnostics). The decisions themselves are
+unit-tested in test_bridge_logic.py; the robot really moving over the SimBackend is in
+test_bridge_sim.py.
 """
 
 import time
@@ -20,112 +23,102 @@ from crawler_msgs_py.messages import (
     ImuState,
     Level,
     ModuleCommand,
-    RobotState,
+    RobotCommand,
+    SeaCommand,
     stamp_to_s,
 )
-from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS, SEA_MOTORS, Topics
+from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS, Services, Topics
 from crawler_msgs_py.topics import TOPICS
-from crawler_sim_bridge.backend import SimBackend
-from fake_backend import FakeBackend
+from fake_backend import BridgeRig, FakeBackend, spin_until
 
 pytestmark = pytest.mark.ros
 
-SPROCKET_RADPS = 4.0  # 0.1 m/s at the 25 mm sprocket
-CRAWL = ModuleCommand(
-    velocity=[SPROCKET_RADPS if n in DRIVE_JOINTS else 0.0 for n in MODULE_ACTUATORS]
-)
+CRAWL = ModuleCommand(velocity=[4.0 if n in DRIVE_JOINTS else 0.0 for n in MODULE_ACTUATORS])
+#: What the fake actuates before any command: drives still, SEAs holding a preload (as the sim).
+IDLE = RobotCommand(sea=SeaCommand(effort=[0.3, 0.25]))
+BACKEND_DIAG = Diagnostic("omnicrawler/fake_backend: bus", Level.OK, "fine", {"frames": "7"})
+
+# What a write actuates, "<module stream>+<SEA stream>" (see kind()):
+IDLE_K = "zero+hold"  # nothing commanded (or the module stream zeroed by its watchdog)
+CRAWL_K = "crawl+hold"  # the crawl command; the SEA stream, never commanded, keeps its hold
+SAFE_K = "zero+zero"  # the safe state: everything zero
 
 
-class Probe:
-    """A node on the bridge's executor: records every contract topic, publishes commands."""
+def kind(command: RobotCommand) -> str:
+    def label(part, named):
+        return next((k for k, ref in named if np.array_equal(part, ref)), "other")
 
-    def __init__(self, context, executor):
-        import rclpy
+    module = label(
+        np.concatenate([command.module.velocity, command.module.effort]),
+        (("crawl", np.concatenate([CRAWL.velocity, CRAWL.effort])), ("zero", np.zeros(18))),
+    )
+    sea = label(command.sea.effort, (("hold", IDLE.sea.effort), ("zero", np.zeros(2))))
+    return f"{module}+{sea}"
 
-        self.node = rclpy.create_node("probe", context=context)
-        executor.add_node(self.node)
-        self.msgs: dict[str, list] = {name: [] for name in TOPICS}
-        self.on_state = None
-        for name, spec in TOPICS.items():
-            self.node.create_subscription(
-                spec.msg_type, spec.name, lambda m, n=name: self._got(n, m), spec.qos
-            )
-        self.pubs = {
-            name: self.node.create_publisher(TOPICS[name].msg_type, name, TOPICS[name].qos)
-            for name in (Topics.MODULE_COMMANDS, Topics.SEA_COMMANDS, Topics.E_STOP)
-        }
 
-    def _got(self, name, msg):
-        self.msgs[name].append(msg)
-        if name == Topics.JOINT_STATES and self.on_state is not None:
-            self.on_state(msg)
+def kinds(writes) -> list[str]:
+    return [kind(w.command) for w in writes]
 
-    def states(self) -> list[RobotState]:
-        return [RobotState.from_msg(m) for m in self.msgs[Topics.JOINT_STATES]]
 
-    def statuses(self, part: str) -> list[Diagnostic]:
-        return [
-            Diagnostic.from_msg(s)
-            for arr in self.msgs[Topics.DIAGNOSTICS]
-            for s in arr.status
-            if s.name == f"omnicrawler/sim_bridge: {part}"
-        ]
+def runs(labels: list[str]) -> list[str]:
+    """Run-length collapse: ["a", "a", "b", "a"] -> ["a", "b", "a"]."""
+    return [x for i, x in enumerate(labels) if i == 0 or labels[i - 1] != x]
 
 
 @pytest.fixture
 def rig(ros_context):
-    """Factory: (bridge, probe, executor) with the given bridge parameters; torn down after."""
-    from rclpy.executors import SingleThreadedExecutor
-
-    made = []
+    """Factory: (bridge, probe, executor) over the given backend (default a FakeBackend with
+    the IDLE initial command) and bridge parameters; torn down after."""
+    rigs = BridgeRig(ros_context)
 
     def make(backend=None, **params):
-        executor = SingleThreadedExecutor(context=ros_context)
-        probe = Probe(ros_context, executor)
-        bridge = BridgeNode(
-            backend or SimBackend("vertical_acrylic"),
-            node_name="sim_bridge",
-            context=ros_context,
-            parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
-            paused=True,
-        )
-        executor.add_node(bridge)
-        made.append((bridge, probe, executor))
-        spin_until(executor, lambda: bridge.count_subscribers(Topics.JOINT_STATES) >= 1, 5.0)
-        return bridge, probe, executor
+        return rigs.make(backend or FakeBackend(initial_command=IDLE), **params)
 
     yield make
-    for bridge, probe, executor in made:
-        bridge.shutdown()
-        executor.shutdown()
-        bridge.destroy_node()
-        probe.node.destroy_node()
+    rigs.close()
 
 
-def spin_until(executor, condition, wall_s: float) -> bool:
-    deadline = time.monotonic() + wall_s
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        executor.spin_once(timeout_sec=0.01)
-    return condition()
+def run_to(bridge, executor, t_s: float, wall_s: float = 10.0) -> None:
+    """Unpause and spin until backend time reaches ``t_s``."""
+    bridge.end_time_s = t_s
+    bridge.paused = False
+    assert spin_until(executor, lambda: bridge.now_s() >= t_s - 1e-9, wall_s)
 
 
-def last_level(probe: Probe, part: str) -> Level | None:
-    statuses = probe.statuses(part)
-    return statuses[-1].level if statuses else None
+def answer_every_state(probe, command=CRAWL, until_s=float("inf")):
+    """The probe answers each state stamped < until_s with ``command``; returns the stamps."""
+    sent = []
+
+    def answer(msg):
+        t = stamp_to_s(msg.header.stamp)
+        if probe.answering and t < until_s - 1e-9:
+            probe.pubs[Topics.MODULE_COMMANDS].publish(command.to_msg(t))
+            sent.append(t)
+
+    probe.answering = True
+    probe.on_state = answer
+    return sent
 
 
-def drive_speed(state: RobotState) -> float:
-    return float(np.mean(state.select(DRIVE_JOINTS, "velocity")))
+# -- the loop and what it publishes -----------------------------------------------------------
 
 
 def test_publishes_every_state_topic_with_the_contract_types(rig):
-    bridge, probe, executor = rig(real_time_factor=1.0)
-    bridge.end_time_s = 0.05
-    bridge.paused = False
-    assert spin_until(executor, lambda: bridge.now_s() >= 0.05 - 1e-9, 10.0)
-    spin_until(executor, lambda: False, 0.1)
+    backend = FakeBackend(
+        initial_command=IDLE,
+        ground_truth=True,
+        description="<robot name='fake'/>",
+        diagnostics=[BACKEND_DIAG],
+    )
+    bridge, probe, executor = rig(backend, real_time_factor=1.0)
+    run_to(bridge, executor, 0.05)
+
+    def last_stamp_s(topic):
+        msgs = probe.msgs[topic]
+        return stamp_to_s(msgs[-1].header.stamp) if msgs else -1.0
+
+    sensors = (Topics.JOINT_STATES, Topics.IMU, Topics.GROUND_TRUTH_POSE)
+    assert spin_until(executor, lambda: min(map(last_stamp_s, sensors)) >= 0.05 - 1e-9, 5.0)
     for topic in (
         Topics.CLOCK,
         Topics.JOINT_STATES,
@@ -142,113 +135,222 @@ def test_publishes_every_state_topic_with_the_contract_types(rig):
     # Paced: one state per cycle of 1/publish_rate_hz, and a subscriber on the same executor
     # gets every one of them.
     assert np.allclose(stamps, np.arange(51) * 1e-3, atol=1e-6)
+    # One write per cycle, at the backend time the cycle starts, advancing by 1/publish_rate_hz.
+    assert bridge.cycles == 50 == len(backend.writes) == len(backend.advances)
+    assert backend.advances == pytest.approx([1e-3] * 50)
+    assert [w.t_s for w in backend.writes] == pytest.approx(stamps[:-1].tolist(), abs=1e-9)
+    assert kinds(backend.writes) == [IDLE_K] * 50  # never commanded: the backend's idle command
     clocks = [stamp_to_s(m.clock) for m in probe.msgs[Topics.CLOCK]]
     assert clocks[-1] == pytest.approx(stamps[-1])
-    ImuState.from_msg(probe.msgs[Topics.IMU][-1])
+    # The backend's sample, unchanged, on each topic.
+    imu = ImuState.from_msg(probe.msgs[Topics.IMU][-1])
+    assert imu.stamp_s == pytest.approx(0.05)
+    assert imu.angular_velocity == pytest.approx(FakeBackend.IMU[1])
     pose = GroundTruthPose.from_msg(probe.msgs[Topics.GROUND_TRUTH_POSE][-1])
+    assert pose.position == pytest.approx(FakeBackend.POSE[0])
     contacts = ContactTruth.from_msg(probe.msgs[Topics.GROUND_TRUTH_CONTACTS][-1])
-    assert contacts.normal_force_n.min() > 0.0  # clamped in the pipe
-    assert np.hypot(*pose.position[:2]) < 0.0375  # inside the Ø75 mm pipe
-    assert "<robot" in probe.msgs[Topics.ROBOT_DESCRIPTION][0].data
-    parts = {Diagnostic.from_msg(s).name for s in probe.msgs[Topics.DIAGNOSTICS][0].status}
-    assert {"omnicrawler/sim_bridge: watchdog", "omnicrawler/sim_bridge: loop"} <= parts
-    assert any(p.startswith("omnicrawler/sim_backend") for p in parts)
+    assert contacts.normal_force_n == pytest.approx(FakeBackend.CONTACTS[1])
+    assert [m.data for m in probe.msgs[Topics.ROBOT_DESCRIPTION]] == [backend.description]
+    entries = [Diagnostic.from_msg(s) for s in probe.msgs[Topics.DIAGNOSTICS][0].status]
+    parts = [e.name for e in entries]
+    assert parts[:4] == [
+        f"omnicrawler/sim_bridge: {p}" for p in ("watchdog", "safety", "inputs", "loop")
+    ]
+    assert entries[4:] == [BACKEND_DIAG]  # the backend's own statuses follow the bridge's
 
 
-def test_watchdog_zeroes_the_drives_command_timeout_after_the_last_command(rig):
-    # Lockstep until the commands stop, then (after lockstep_timeout_s) free-running: the
-    # bridge receives each command at the sim time of the state it answers.
-    bridge, probe, executor = rig(
-        mode="lockstep", lockstep_timeout_s=0.05, real_time_factor=0.0, command_timeout_s=0.2
-    )
-    last_command_s = 0.3
-    sent = []
+def test_a_backend_without_time_or_ground_truth_gets_no_clock_and_no_truth_topics(rig):
+    backend = FakeBackend(simulated=False)
+    bridge, probe, executor = rig(backend, real_time_factor=0.0)
+    run_to(bridge, executor, 0.01)
+    assert spin_until(executor, lambda: len(probe.msgs[Topics.JOINT_STATES]) >= 2, 5.0)
+    topics = {name for name, _ in bridge.get_publisher_names_and_types_by_node("sim_bridge", "/")}
+    assert {"/joint_states", "/diagnostics"} <= topics
+    for absent in (
+        Topics.CLOCK,
+        Topics.IMU,
+        Topics.GROUND_TRUTH_POSE,
+        Topics.GROUND_TRUTH_CONTACTS,
+        Topics.ROBOT_DESCRIPTION,
+    ):
+        assert "/" + absent.lstrip("/") not in topics, absent
+    assert kinds(backend.writes) == [SAFE_K] * len(backend.writes)  # no idle command: zero
 
-    def answer(msg):
-        t = stamp_to_s(msg.header.stamp)
-        if t < last_command_s:
-            probe.pubs[Topics.MODULE_COMMANDS].publish(CRAWL.to_msg(t))
-            sent.append(t)
 
-    probe.on_state = answer
-    bridge.end_time_s = 0.8
+def test_shutdown_stops_the_backend_and_the_loop(rig):
+    backend = FakeBackend()
+    bridge, _probe, executor = rig(backend, real_time_factor=0.0)
+    run_to(bridge, executor, 0.01)
+    bridge.shutdown()
+    bridge.shutdown()  # idempotent
+    assert backend.stopped
+    n = len(backend.writes)
+    bridge.end_time_s = None  # would run on, were it not shut down
+    executor.spin_once(timeout_sec=0.05)
+    assert len(backend.writes) == n and bridge.now_s() == pytest.approx(0.01)
+
+
+def test_a_backend_that_fails_to_start_is_stopped(ros_context):
+    backend = FakeBackend()
+    backend.fail("start", OSError("no bus"))
+    with pytest.raises(OSError, match="no bus"):
+        BridgeNode(backend, context=ros_context)
+    assert backend.stopped
+
+
+@pytest.mark.parametrize(
+    ("method", "writes", "advances", "cycles"),
+    [("write", 50, 50, 50), ("advance", 51, 50, 50), ("read", 50, 50, 49)],
+)
+def test_a_failing_backend_call_is_counted_and_the_loop_runs_on(
+    rig, method, writes, advances, cycles
+):
+    backend = FakeBackend()
+    bridge, probe, executor = rig(backend, real_time_factor=1.0)
+    bridge.end_time_s = 0.05
     bridge.paused = False
-    assert spin_until(executor, lambda: bridge.now_s() >= 0.8 - 1e-9, 30.0)
-    spin_until(executor, lambda: False, 0.1)
-    states = probe.states()
-    t = np.array([s.stamp_s for s in states])
-    speed = np.array([drive_speed(s) for s in states])
-    moving = (t > 0.2) & (t < last_command_s - 0.01)
-    assert speed[moving].min() > 0.75 * SPROCKET_RADPS  # the commands drove the chains
+    backend.fail(method, RuntimeError("bus gone"), times=1)  # the next call: in a cycle
+    assert spin_until(executor, lambda: bridge.now_s() >= 0.05 - 1e-9, 10.0)
+    assert spin_until(executor, lambda: len(probe.msgs[Topics.JOINT_STATES]) >= cycles + 1, 5.0)
+    assert backend.raised == [method]
+    # The failed cycle is neither counted nor published (a failed write or advance is retried
+    # at the same backend time); every other cycle is.
+    assert (len(backend.writes), len(backend.advances), bridge.cycles) == (writes, advances, cycles)
+    stamps = [s.stamp_s for s in probe.states()]
+    assert len(stamps) == cycles + 1 and stamps == sorted(set(stamps))
+    assert spin_until(executor, lambda: probe.last_level("loop") is Level.OK, 5.0)
+    loop = probe.statuses("loop")
+    error = next(d for d in loop if d.level is Level.ERROR)
+    assert error.message == "1 backend error(s): see the log"
+    assert loop[-1].values["backend_errors"] == "1"  # ... and back to OK at the next report
+
+
+# -- the command watchdog, e-stop and arming --------------------------------------------------
+
+
+def module_age_s(bridge) -> float:
+    """Backend time since the bridge last received a module command (from its diagnostics)."""
+    watchdog = bridge.diagnostics()[0]
+    return float(watchdog.values["module_commands.age_s"])
+
+
+def test_watchdog_zeroes_the_silent_stream_command_timeout_after_its_last_command(rig):
+    # Lockstep until the commands stop, then switched to free-running: the bridge receives
+    # each command at the backend time of the state it answers.
+    backend = FakeBackend(initial_command=IDLE)
+    bridge, probe, executor = rig(
+        backend,
+        mode="lockstep",
+        lockstep_timeout_s=30.0,  # never: however slow the probe, every state is answered
+        real_time_factor=0.0,
+        command_timeout_s=0.2,
+    )
+    last_command_s, end_s = 0.05, 0.35
+    sent = answer_every_state(probe, until_s=last_command_s)
+
+    def trips():
+        return [
+            stamp_to_s(arr.header.stamp)
+            for arr in probe.msgs[Topics.DIAGNOSTICS]
+            for st in arr.status
+            if st.name.endswith("watchdog") and Diagnostic.from_msg(st).level is Level.WARN
+        ]
+
+    run_to(bridge, executor, last_command_s)  # the last state answered is 0.049 s
+    assert bridge.lockstep_stalls == 0
+    assert bridge.set_parameters([Parameter("mode", value="free_run")])[0].successful
+    run_to(bridge, executor, end_s)
+    assert spin_until(executor, trips, 5.0)
+    assert sent[-1] == pytest.approx(last_command_s - 1e-3)
+    # The crawl from the first answer on (one write per answer), then the module stream zeroed;
+    # the SEA stream, never commanded, keeps the backend's idle command throughout.
+    labels = kinds(backend.writes)
+    assert runs(labels) == [CRAWL_K, IDLE_K]
+    assert labels.count(CRAWL_K) >= len(sent)
+    zeroed_s = backend.writes[labels.index(IDLE_K)].t_s
     # The watchdog trips command_timeout_s after the last command: the first cycle starting
     # later than that actuates zero, and the WARN goes out at its end (two 1 ms cycles).
-    trips = [
-        stamp_to_s(arr.header.stamp)
-        for arr in probe.msgs[Topics.DIAGNOSTICS]
-        for st in arr.status
-        if st.name.endswith("watchdog") and Diagnostic.from_msg(st).level is Level.WARN
-    ]
-    assert sent[-1] == pytest.approx(last_command_s - 1e-3)
-    assert sent[-1] + 0.2 < trips[0] <= sent[-1] + 0.2 + 2e-3 + 1e-9
-    # ... and the drives then stop.
-    assert speed[t > trips[0] + 0.1].max() < 0.5 * SPROCKET_RADPS
-    assert abs(speed[t > 0.7]).max() < 0.5
+    assert sent[-1] + 0.2 - 1e-9 <= zeroed_s <= sent[-1] + 0.2 + 1e-3 + 1e-9
+    assert sent[-1] + 0.2 < trips()[0] <= sent[-1] + 0.2 + 2e-3 + 1e-9
+    assert trips()[0] == pytest.approx(zeroed_s + 1e-3)
+    assert backend.writes[-1].t_s == pytest.approx(end_s - 1e-3)  # ... and it stays zero
     watchdog = probe.statuses("watchdog")
     assert watchdog[0].level is Level.OK
     assert "module_commands" in next(d for d in watchdog if d.level is Level.WARN).message
-    assert watchdog[-1].values["module_commands.timeouts"] == "1"
+    final = bridge.diagnostics()[0].values
+    assert final["module_commands.timeouts"] == "1"
+    assert final["module_commands.status"] == "timed out"
+    assert final["sea_commands.status"] == "idle"
 
 
-def test_e_stop_holds_the_safe_state_until_cleared(rig):
+def test_e_stop_writes_the_safe_state_until_cleared_then_waits_for_fresh_commands(rig):
     from std_msgs.msg import Bool
 
-    bridge, probe, executor = rig(real_time_factor=0.0)
-    probe.on_state = lambda m: probe.pubs[Topics.MODULE_COMMANDS].publish(
-        CRAWL.to_msg(stamp_to_s(m.header.stamp))
-    )
-    bridge.end_time_s = 0.25
+    backend = FakeBackend(initial_command=IDLE)
+    # (a watchdog that never trips, however slow the probe: it is not the point here)
+    bridge, probe, executor = rig(backend, real_time_factor=1.0, command_timeout_s=60.0)
+    sent = answer_every_state(probe)
     bridge.paused = False
-    assert spin_until(executor, lambda: bridge.now_s() >= 0.25 - 1e-9, 20.0)
-    before = probe.states()[-1]
-    assert drive_speed(before) > 0.75 * SPROCKET_RADPS
-    assert before.select(SEA_MOTORS, "effort").min() > 0.1  # SEAs hold their preload
+    assert spin_until(executor, lambda: CRAWL_K in kinds(backend.writes), 5.0)
+    assert runs(kinds(backend.writes)) in ([CRAWL_K], [IDLE_K, CRAWL_K])
 
     probe.pubs[Topics.E_STOP].publish(Bool(data=True))
-    assert spin_until(executor, lambda: last_level(probe, "safety") is Level.ERROR, 5.0)
-    n = len(probe.msgs[Topics.JOINT_STATES])
-    bridge.end_time_s = 0.45  # commands keep coming: the e-stop must win
-    assert spin_until(executor, lambda: bridge.now_s() >= 0.45 - 1e-9, 20.0)
-    spin_until(executor, lambda: False, 0.05)
-    during = probe.states()[n:]
-    tail = [s for s in during if s.stamp_s > 0.35]
-    # Drives commanded to zero speed (the chains may still be dragged as the unclamped robot
-    # slides), SEA motors without torque.
-    assert max(drive_speed(s) for s in tail) < 0.25 * SPROCKET_RADPS
-    assert max(abs(s.select(SEA_MOTORS, "effort")).max() for s in tail) < 1e-9
+    assert spin_until(executor, lambda: probe.last_level("safety") is Level.ERROR, 5.0)
+    assert probe.statuses("safety")[-1].message == "e-stop latched: safe state"
+    n, n_sent = len(backend.writes), len(sent)
+    # Commands keep coming: the e-stop must win, drives and SEAs alike.
+    assert spin_until(
+        executor, lambda: len(backend.writes) >= n + 30 and len(sent) >= n_sent + 30, 5.0
+    )
+    assert runs(kinds(backend.writes))[-2:] == [CRAWL_K, SAFE_K]
+    assert set(kinds(backend.writes[n:])) == {SAFE_K}
+    assert backend.e_stops == [True]
 
+    # Cleared while no command comes: the crawl held from before is dropped, the backend gets
+    # its idle command until a fresh command arrives.
+    probe.answering = False
+    assert spin_until(executor, lambda: module_age_s(bridge) >= 0.05, 5.0)  # none in flight
     probe.pubs[Topics.E_STOP].publish(Bool(data=False))
-    assert spin_until(executor, lambda: last_level(probe, "safety") is Level.OK, 5.0)
-    bridge.end_time_s = 0.65
-    assert spin_until(executor, lambda: bridge.now_s() >= 0.65 - 1e-9, 20.0)
-    spin_until(executor, lambda: False, 0.05)
-    assert drive_speed(probe.states()[-1]) > 0.5 * SPROCKET_RADPS  # fresh commands move it
+    assert spin_until(executor, lambda: probe.last_level("safety") is Level.OK, 5.0)
+    m = len(backend.writes)
+    assert spin_until(executor, lambda: len(backend.writes) >= m + 20, 5.0)
+    assert set(kinds(backend.writes[m:])) == {IDLE_K}
+    probe.answering = True
+    assert spin_until(executor, lambda: kinds(backend.writes)[-1] == CRAWL_K, 5.0)
+    assert runs(kinds(backend.writes[m:])) == [IDLE_K, CRAWL_K]  # fresh commands move it
+    assert backend.e_stops == [True, False]
 
 
-class HookedSim(SimBackend):
-    """Records the bridge's calls of the Backend safety hooks; fails on request."""
+def test_disarming_writes_the_safe_state_until_armed(rig):
+    from std_srvs.srv import SetBool
 
-    def __init__(self, fail: bool = False) -> None:
-        super().__init__("vertical_acrylic")
-        self.calls: list[tuple[str, bool]] = []
-        self.fail = fail
+    backend = FakeBackend(initial_command=IDLE)
+    # (a watchdog that never trips, however slow the probe: it is not the point here)
+    bridge, probe, executor = rig(backend, real_time_factor=1.0, command_timeout_s=60.0)
+    sent = answer_every_state(probe)
+    client = probe.node.create_client(SetBool, Services.ENABLE)
 
-    def set_e_stop(self, latched: bool) -> None:
-        self.calls.append(("e_stop", latched))
-        if self.fail:
-            raise RuntimeError("bus gone")
+    def enable(value: bool) -> SetBool.Response:
+        future = client.call_async(SetBool.Request(data=value))
+        assert spin_until(executor, future.done, 5.0)
+        return future.result()
 
-    def set_enabled(self, enabled: bool) -> None:
-        self.calls.append(("enabled", enabled))
+    bridge.paused = False
+    assert spin_until(executor, lambda: CRAWL_K in kinds(backend.writes), 5.0)
+    response = enable(False)
+    assert response.success and response.message == "disarmed"
+    n, n_sent = len(backend.writes), len(sent)
+    assert spin_until(
+        executor, lambda: len(backend.writes) >= n + 30 and len(sent) >= n_sent + 30, 5.0
+    )
+    assert set(kinds(backend.writes[n:])) == {SAFE_K}
+    assert spin_until(executor, lambda: probe.last_level("safety") is Level.WARN, 5.0)
+    assert probe.statuses("safety")[-1].message == "disarmed: safe state"
+    response = enable(True)
+    assert response.success and response.message == "armed"
+    assert spin_until(executor, lambda: kinds(backend.writes)[-1] == CRAWL_K, 5.0)
+    assert spin_until(executor, lambda: probe.last_level("safety") is Level.OK, 5.0)
+    assert backend.calls == [("enabled", False), ("enabled", True)]
 
 
 @pytest.mark.parametrize("fail", [False, True])
@@ -256,19 +358,23 @@ def test_e_stop_and_enable_reach_the_backend_hooks(rig, fail):
     from std_msgs.msg import Bool
     from std_srvs.srv import SetBool
 
-    from crawler_msgs_py.names import Services
-
-    backend = HookedSim(fail=fail)
-    bridge, probe, executor = rig(backend=backend)
+    backend = FakeBackend()
+    if fail:
+        backend.fail("set_e_stop", RuntimeError("bus gone"))
+    bridge, probe, executor = rig(backend)
     probe.pubs[Topics.E_STOP].publish(Bool(data=True))
     assert spin_until(executor, lambda: backend.calls, 5.0)
     client = probe.node.create_client(SetBool, Services.ENABLE)
     future = client.call_async(SetBool.Request(data=False))
     assert spin_until(executor, future.done, 5.0) and future.result().success
     assert backend.calls == [("e_stop", True), ("enabled", False)]
+    assert backend.raised == (["set_e_stop"] if fail else [])
     assert bridge.diagnostics()[1].level is Level.ERROR  # the gate latched it either way
     loop = next(d for d in bridge.diagnostics() if d.name.endswith("loop"))
     assert loop.values["backend_errors"] == ("1" if fail else "0")
+
+
+# -- inputs and parameters --------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -282,8 +388,8 @@ def test_e_stop_and_enable_reach_the_backend_hooks(rig, fail):
 def test_malformed_commands_are_ignored_and_counted(rig, bad):
     from sensor_msgs.msg import JointState
 
-    bridge, probe, executor = rig(real_time_factor=0.0, diagnostics_rate_hz=10.0)
-    bridge.end_time_s = 0.1
+    backend = FakeBackend(initial_command=IDLE)
+    bridge, probe, executor = rig(backend, real_time_factor=1.0, diagnostics_rate_hz=10.0)
     bridge.paused = False
     probe.pubs[Topics.MODULE_COMMANDS].publish(JointState(**bad))
     assert spin_until(
@@ -291,37 +397,34 @@ def test_malformed_commands_are_ignored_and_counted(rig, bad):
         lambda: any(d.level is Level.WARN for d in probe.statuses("inputs")),
         5.0,
     )
-    assert spin_until(executor, lambda: bridge.now_s() >= 0.1 - 1e-9, 10.0)
-    spin_until(executor, lambda: False, 0.15)
+    # A one-off: back to OK at the next report.
+    assert spin_until(executor, lambda: probe.last_level("inputs") is Level.OK, 5.0)
     inputs = probe.statuses("inputs")
     assert inputs[-1].values["module_commands.malformed"] == "1"
-    assert inputs[-1].level is Level.OK  # a one-off: back to OK at the next report
     assert probe.statuses("watchdog")[-1].values["module_commands.status"] == "idle"
+    assert backend.writes and set(kinds(backend.writes)) == {IDLE_K}  # it never reached it
 
 
 def test_lockstep_steps_only_on_answers_and_falls_back_after_the_timeout(rig):
-    bridge, probe, executor = rig(mode="lockstep", real_time_factor=0.0, lockstep_timeout_s=0.4)
-    answers = []
-
-    def answer(msg):
-        t = stamp_to_s(msg.header.stamp)
-        if probe.answering and t < 0.05 - 1e-9:
-            answers.append(t)
-            probe.pubs[Topics.MODULE_COMMANDS].publish(CRAWL.to_msg(t))
-
+    backend = FakeBackend(initial_command=IDLE)
+    bridge, probe, executor = rig(
+        backend, mode="lockstep", real_time_factor=0.0, lockstep_timeout_s=0.4
+    )
+    answers = answer_every_state(probe, until_s=0.05)
     probe.answering = False
-    probe.on_state = answer
     bridge.paused = False
     spin_until(executor, lambda: False, 0.2)  # no answers yet: no step
-    assert bridge.now_s() == 0.0 and bridge.cycles == 0
+    assert bridge.now_s() == 0.0 and bridge.cycles == 0 and backend.writes == []
     assert probe.msgs[Topics.JOINT_STATES]
     probe.answering = True
-    answer(probe.msgs[Topics.JOINT_STATES][-1])  # answer the state that is waiting
+    probe.on_state(probe.msgs[Topics.JOINT_STATES][-1])  # answer the state that is waiting
     assert spin_until(executor, lambda: bridge.now_s() >= 0.05 - 1e-9, 10.0)
     wall = time.monotonic()
     # One step per answer, none without: the answers stop at t = 0.049 s.
     spin_until(executor, lambda: False, 0.2)
     assert bridge.now_s() == pytest.approx(0.05) and bridge.cycles == 50 == len(answers)
+    assert [w.t_s for w in backend.writes] == pytest.approx(answers)  # each answer, written
+    assert set(kinds(backend.writes)) == {CRAWL_K}
     assert bridge.lockstep_stalls == 0
     # The fallback fires after lockstep_timeout_s of wall time and the bridge runs on.
     assert spin_until(executor, lambda: bridge.lockstep_stalls == 1, 5.0)
@@ -350,14 +453,15 @@ def test_runtime_parameters_are_validated(rig):
     assert bridge.get_parameter("command_timeout_s").value == 0.2
     assert bridge.set_parameters([Parameter("command_timeout_s", value=0.5)])[0].successful
     assert bridge.params["command_timeout_s"] == 0.5
+    assert bridge.diagnostics()[0].values["command_timeout_s"] == "0.5"  # the watchdog's
 
 
 def _bridge_specs():
     from crawler_bridge.node import BACKEND_SPEC, BRIDGE_SPECS
-    from crawler_hw_bridge.backend import can_specs
+    from crawler_hw_bridge.config import CAN_SPECS
     from crawler_sim_bridge.plugin import SIM_SPECS
 
-    return (BACKEND_SPEC, *BRIDGE_SPECS, *SIM_SPECS, *can_specs())
+    return (BACKEND_SPEC, *BRIDGE_SPECS, *SIM_SPECS, *CAN_SPECS)
 
 
 def test_yaml_holds_every_parameter_at_its_default():
@@ -371,61 +475,3 @@ def test_interfaces_doc_lists_every_parameter():
     doc = (Path(__file__).parents[1] / "docs" / "interfaces.md").read_text()
     section = doc.split("## Node: bridge\n", 1)[1].split("\n## ", 1)[0]
     assert [s.name for s in _bridge_specs() if f"`{s.name}`" not in section] == []
-
-
-def test_the_backend_parameter_picks_the_registered_backend(ros_context):
-    from crawler_model.config import config_dir
-    from crawler_sim_bridge.backend import SimBackend
-
-    yaml_args = ["--ros-args", "--params-file", str(config_dir() / "bridge.yaml")]
-    node = BridgeNode(context=ros_context, cli_args=[*yaml_args, "-p", "scenario:=horizontal"])
-    try:
-        assert isinstance(node.backend, SimBackend)
-        assert node.params["scenario"] == "horizontal" and node.params["mode"] == "free_run"
-        assert node.backend.scenario.name == "horizontal"
-        assert not node.has_parameter("interface")  # only the chosen backend's parameters
-        assert not node.set_parameters([Parameter("backend", value="can")])[0].successful
-    finally:
-        node.shutdown()
-        node.destroy_node()
-    with pytest.raises(ValueError, match="gazebo"):
-        BridgeNode(context=ros_context, cli_args=[*yaml_args, "-p", "backend:=gazebo"])
-
-
-def test_a_backend_that_fails_to_start_is_stopped(ros_context):
-    class Broken(FakeBackend):
-        def start(self):
-            raise OSError("no bus")
-
-    backend = Broken()
-    with pytest.raises(OSError, match="no bus"):
-        BridgeNode(backend, context=ros_context)
-    assert backend.stopped
-
-
-def test_snapshot_service_renders_a_png(ros_context, tmp_path):
-    from rclpy.executors import SingleThreadedExecutor
-    from std_srvs.srv import Trigger
-
-    from crawler_msgs_py.names import Services
-
-    node = BridgeNode(
-        context=ros_context,
-        parameter_overrides=[Parameter("snapshot_dir", value=str(tmp_path))],
-        paused=True,
-    )
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(node)
-    client = node.create_client(Trigger, Services.SNAPSHOT)
-    try:
-        assert client.wait_for_service(timeout_sec=5.0)
-        future = client.call_async(Trigger.Request())
-        assert spin_until(executor, future.done, 30.0)
-        response = future.result()
-        assert response.success, response.message
-        png = tmp_path / Path(response.message).name
-        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    finally:
-        executor.shutdown()
-        node.shutdown()
-        node.destroy_node()

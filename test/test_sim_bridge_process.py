@@ -1,4 +1,5 @@
-"""``bridge`` (backend sim) as its own process: joint states and /clock arrive over DDS, SIGINT exits 0."""
+"""``bridge`` (backend sim) as its own process: joint states and /clock arrive over DDS, SIGINT
+exits 0."""
 
 import os
 import subprocess
