@@ -14,25 +14,23 @@ from rosbags.typesys import Stores, get_typestore
 from crawler_bringup.plan import RunOptions, plan_run
 from crawler_bringup.run import execute
 from crawler_control.sea_control import scheduled_setpoints
-from crawler_model.config import RobotParams, load_yaml
-from crawler_model.design import plant_joints, spring_joints
+from crawler_model.config import RobotParams
+from crawler_model.design import load_run, plant_joints, spring_joints
 from crawler_model.geometry import windup_deg
 from crawler_model.scenario import load_scenario
 from crawler_msgs_py.names import ALL_JOINTS, PASSIVE_JOINTS, Topics
 
 RATE = {"physics_hz": 240.0, "rate_hz": 240.0}
 PARAMS = RobotParams.from_yaml()
-RUN = load_yaml("run.yaml")["run"]
+RUN = load_run()
 
 
 def test_plan_for_the_headline_pipe():
     on = plan_run(RunOptions("vertical_glossy", sea="on"))
     off = plan_run(RunOptions("vertical_glossy", sea="off"))
-    sched = RUN["sea_schedule"]
-    expected = scheduled_setpoints(
-        PARAMS, 0.075, 0.55, 90.0, 0.0, sched["margin"], sched["model"]
-    ).effort
-    assert on.sea_model == sched["model"] and np.allclose(on.sea_setpoints_nm, expected)
+    sched = RUN.sea_schedule
+    expected = scheduled_setpoints(PARAMS, 0.075, 0.55, 90.0, 0.0, sched.margin, sched.model).effort
+    assert on.sea_model == sched.model and np.allclose(on.sea_setpoints_nm, expected)
     sea = on.params["sea_torque_controller"]
     assert sea["setpoint_source"] == "schedule" and sea["schedule.mu"] == 0.55
     assert sea["schedule.incline_deg"] == pytest.approx(90.0)
@@ -51,9 +49,9 @@ def test_plan_for_the_headline_pipe():
 def test_spring_design_equals_the_sims_own_preload_in_the_design_pipe():
     from crawler_sim_bridge.backend import SimBackend
 
-    springs = RUN["springs"]
+    springs = RUN.springs
     joints = spring_joints(PARAMS, springs, 0.075)
-    design = (springs["model"], springs["mu"], springs["margin"])
+    design = (springs.model, springs.mu, springs.margin)
     reference = SimBackend("vertical_glossy", preload_from=design)
     ours = SimBackend("vertical_glossy", joints=joints)
     assert np.allclose(ours.preload_nm, reference.preload_nm)
@@ -70,7 +68,7 @@ def test_spring_design_equals_the_sims_own_preload_in_the_design_pipe():
 def test_plan_in_a_level_pipe_falls_back_to_the_free_body_model():
     plan = plan_run(RunOptions("horizontal"))
     assert plan.pipe.incline_deg == pytest.approx(0.0)
-    assert plan.sea_model == RUN["sea_schedule"]["fallback_model"]
+    assert plan.sea_model == RUN.sea_schedule.fallback_model
 
 
 def test_sea_off_needs_a_simulated_robot():

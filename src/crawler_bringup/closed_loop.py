@@ -43,16 +43,16 @@ from crawler_sim_bridge.backend import SimBackend
 #: J1/J4 and the SEA torque controller is scheduled with ``sea_schedule`` for μ 0.55
 #: (``scheduled_setpoints``); the drive feed-forward is shared by that case's statics normal
 #: forces (`statics_load_share`).
-_RUN = load_run().model_dump()
+_RUN = load_run()
 HEADLINE_SPRINGS: tuple[str, float, float] = (
-    _RUN["springs"]["model"],
-    float(_RUN["springs"]["mu"]),
-    float(_RUN["springs"]["margin"]),
+    _RUN.springs.model,
+    _RUN.springs.mu,
+    _RUN.springs.margin,
 )
 HEADLINE_SEA_SCHEDULE: dict[str, Any] = {
     "mu": 0.55,
-    "model": _RUN["sea_schedule"]["model"],
-    "margin": float(_RUN["sea_schedule"]["margin"]),
+    "model": _RUN.sea_schedule.model,
+    "margin": _RUN.sea_schedule.margin,
 }
 #: Singular module at μ 0.7: SEAs scheduled for μ/2, so that modules 1 and 3 alone can carry
 #: the weight (module 2 is pressed by both links, N2 ≈ N1 + N3).

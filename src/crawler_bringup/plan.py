@@ -4,7 +4,6 @@ alignment's pipe axis — as parameter overrides per node."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -15,7 +14,6 @@ from crawler_model import statics
 from crawler_model.config import RobotParams
 from crawler_model.design import Pipe, RunConfig, load_run, solve
 from crawler_model.scenario import load_scenario
-from crawler_model.schemas import parse
 
 SEA_MODES = ("on", "off")
 
@@ -59,12 +57,12 @@ class RunPlan:
     sim_time: bool
 
 
-def plan_run(opts: RunOptions, config: RunConfig | Mapping[str, Any] | None = None) -> RunPlan:
+def plan_run(opts: RunOptions, config: RunConfig | None = None) -> RunPlan:
     """The plan of a run. ``config`` is the ``run`` section of ``config/run.yaml`` (a
     `RunConfig` or its mapping, validated; default: that file). Raises ValueError for a bad
     ``config``, an infeasible schedule, or ``--sea off`` on the real bus. (The simulated
     robot's springs are the sim backend's: `crawler_model.design`.)"""
-    cfg = load_run() if config is None else parse(RunConfig, config, "run")
+    cfg = load_run() if config is None else config
     robot = RobotParams.from_yaml()
     scenario = load_scenario(opts.scenario)
     pipe = Pipe.of(scenario, opts.mu)

@@ -9,7 +9,6 @@ robot of a launched stack is the robot of the bringup. :class:`RunFile` is the t
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -114,13 +113,11 @@ def solve(
 
 
 def spring_joints(
-    params: RobotParams, design: SpringDesign | Mapping[str, Any], diameter_m: float
+    params: RobotParams, spec: SpringDesign, diameter_m: float
 ) -> dict[str, dict[str, float]]:
-    """SimBackend ``joints`` overrides for torsion springs designed as ``design`` (a
-    `SpringDesign`, or its mapping, validated) in a vertical pipe of the robot's design
-    diameter, with the paper's stiffness k = τ/Δθ, wound up by the wind-up of a pipe of
-    ``diameter_m`` (m). Raises ValueError for a bad design or an infeasible design case."""
-    spec = parse(SpringDesign, design, "run.springs")
+    """SimBackend ``joints`` overrides for torsion springs designed as ``spec`` in a vertical
+    pipe of the robot's design diameter, with the paper's stiffness k = τ/Δθ, wound up by the
+    wind-up of a pipe of ``diameter_m`` (m). Raises ValueError for an infeasible design case."""
     case = statics.PipeCase(params.design_pipe_diameter_m, spec.mu, 90.0, 0.0)
     result, _ = solve(params, case, spec.model, spec.model, spec.margin)
     k_deg = np.abs(
@@ -134,13 +131,11 @@ def spring_joints(
 
 
 def plant_joints(
-    params: RobotParams, run_config: RunConfig | Mapping[str, Any], scenario: Scenario, sea: str
+    params: RobotParams, run: RunConfig, scenario: Scenario, sea: str
 ) -> dict[str, dict[str, Any]]:
     """SimBackend ``joints`` overrides of the simulated robot: the run's spring design (unless
     the scenario sets its own preloads) and, with ``sea='off'``, J2/J3 as passive springs.
-    ``run_config`` is a `RunConfig` or its mapping (validated). Raises ValueError (see
-    `spring_joints`)."""
-    run = parse(RunConfig, run_config, "run")
+    Raises ValueError (see `spring_joints`)."""
     joints: dict[str, dict[str, Any]] = {}
     if scenario.preload_from is None:
         joints = spring_joints(params, run.springs, scenario.start_diameter_m)

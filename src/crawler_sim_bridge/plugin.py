@@ -18,8 +18,8 @@ from rclpy.logging import get_logger
 from std_srvs.srv import Trigger
 
 from crawler_bridge.registry import BackendPlugin
-from crawler_model.config import RobotParams, load_yaml
-from crawler_model.design import plant_joints
+from crawler_model.config import RobotParams
+from crawler_model.design import load_run, plant_joints
 from crawler_model.params import ParamSpec
 from crawler_model.scenario import load_scenario
 from crawler_msgs_py.names import Services
@@ -71,9 +71,7 @@ def make_plant(
         gui = False
     mu = None if params["mu"] < 0 else params["mu"]
     scenario = load_scenario(params["scenario"])
-    joints = plant_joints(
-        RobotParams.from_yaml(), load_yaml("run.yaml")["run"], scenario, params.get("sea", "on")
-    )
+    joints = plant_joints(RobotParams.from_yaml(), load_run(), scenario, params.get("sea", "on"))
     return SimBackend(
         scenario=scenario,
         physics_hz=params["physics_hz"],
