@@ -16,6 +16,7 @@ from crawler_hw_bridge.codec import BoardState, ConfigKey, Decoded, Fault
 from crawler_hw_bridge.errors import CanTimeoutError
 from crawler_hw_bridge.firmware import EmulatedBoard
 from crawler_hw_bridge.wiring import BOARDS, torque_constants
+from crawler_model.config import load_robot_file
 from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaCommand
 from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS
 
@@ -419,6 +420,25 @@ def test_forced_bus_off_is_detected_reported_and_recovered_with_backoff(rig):
     rig.run(0.2)
     assert set(rig.states().values()) == {BoardState.ENABLED}
     assert _diag(rig, "bus").level is Level.OK
+
+
+def test_spring_estimates_take_the_typed_robot_section():
+    from crawler_hw_bridge.backend import CanBackend
+    from crawler_hw_bridge.config import CanConfig
+
+    robot = load_robot_file().robot
+    springs = robot.springs.model_copy(update={"stiffness_nm_per_deg": (0.01, 0.0, 0.0, 0.02)})
+    config = CanConfig.from_params({"spring_reference_rad": [1.0, 1.0]})
+    default = CanBackend(config).read().state.effort  # nothing received: every joint at 0 rad
+    mine = CanBackend(config, robot=robot.model_copy(update={"springs": springs})).read()
+    k = robot.springs.stiffness_nm_per_deg
+    # tau = preload - k (q - reference) with k in Nm/rad, at q = 0, reference 1 rad
+    assert (default[J["j1"]], default[J["j4"]]) == pytest.approx(
+        (math.degrees(k[0]), math.degrees(k[-1]))
+    )
+    assert (mine.state.effort[J["j1"]], mine.state.effort[J["j4"]]) == pytest.approx(
+        (math.degrees(0.01), math.degrees(0.02))
+    )
 
 
 def test_diagnostics_before_start_and_backend_values_are_finite():

@@ -20,7 +20,7 @@ from crawler_hw_bridge.codec import (
 )
 from crawler_hw_bridge.errors import CanInitError
 from crawler_hw_bridge.wiring import BOARDS, WIRING, torque_constants
-from crawler_model.config import load_yaml
+from crawler_model.config import load_robot_file, load_yaml
 
 CODEC = Codec.from_file()
 MESSAGES = sorted(CODEC.db.messages, key=lambda m: m.frame_id)
@@ -88,34 +88,27 @@ def test_cyclic_frames_carry_cycle_times_and_event_frames_none():
 
 
 def test_scaling_matches_the_encoders_and_limits_of_robot_yaml():
-    robot = load_yaml("robot.yaml")["robot"]
+    robot = load_robot_file().robot
 
     def factor(board, kind, signal):
         return CODEC.message(board, kind).get_signal_by_name(signal).scale
 
     cpr = {
-        g: robot[g]["encoder_counts_per_motor_rev"] * robot[g]["gear_ratio"]
+        g: getattr(robot, g).encoder_counts_per_motor_rev * getattr(robot, g).gear_ratio
         for g in ("drive", "roll", "sea")
     }
     assert factor("M1", "DriveEncoder", "PosLeft") == pytest.approx(2 * math.pi / cpr["drive"])
     assert factor("M1", "RollFeedback", "Pos") == pytest.approx(2 * math.pi / cpr["roll"])
     assert factor("SEA_J2", "SeaMotorFeedback", "Pos") == pytest.approx(2 * math.pi / cpr["sea"])
-    joint_cpr = robot["springs"]["joint_encoder_counts_per_rev"]
+    joint_cpr = robot.springs.joint_encoder_counts_per_rev
     assert factor("SEA_J2", "JointEncoder", "Pos") == pytest.approx(2 * math.pi / joint_cpr)
+    assert CODEC.signal_range("M1", "DriveCmd", "VelLeft")[1] == robot.drive.no_load_speed_radps
     assert (
-        CODEC.signal_range("M1", "DriveCmd", "VelLeft")[1] == robot["drive"]["no_load_speed_radps"]
+        CODEC.signal_range("M1", "DriveCmd", "TorqueFfLeft")[1] == robot.drive.saturation_torque_nm
     )
-    assert (
-        CODEC.signal_range("M1", "DriveCmd", "TorqueFfLeft")[1]
-        == robot["drive"]["saturation_torque_nm"]
-    )
-    assert CODEC.signal_range("M1", "RollCmd", "Vel")[1] == robot["roll"]["no_load_speed_radps"]
-    assert (
-        CODEC.signal_range("M1", "RollCmd", "TorqueFf")[1] == robot["roll"]["saturation_torque_nm"]
-    )
-    assert (
-        CODEC.signal_range("SEA_J2", "SeaCmd", "Torque")[1] == robot["sea"]["saturation_torque_nm"]
-    )
+    assert CODEC.signal_range("M1", "RollCmd", "Vel")[1] == robot.roll.no_load_speed_radps
+    assert CODEC.signal_range("M1", "RollCmd", "TorqueFf")[1] == robot.roll.saturation_torque_nm
+    assert CODEC.signal_range("SEA_J2", "SeaCmd", "Torque")[1] == robot.sea.saturation_torque_nm
     kt = torque_constants()
     # the current range covers each motor's saturation torque
     for board, kind, signal, group in (
@@ -125,8 +118,19 @@ def test_scaling_matches_the_encoders_and_limits_of_robot_yaml():
     ):
         assert (
             CODEC.signal_range(board, kind, signal)[1] * kt[group]
-            >= robot[group]["saturation_torque_nm"]
+            >= getattr(robot, group).saturation_torque_nm
         )
+
+
+def test_torque_constants_come_from_the_typed_robot_section():
+    robot = load_robot_file().robot
+    assert torque_constants() == {
+        "drive": robot.drive.torque_constant_nm_per_a,
+        "roll": robot.roll.torque_constant_nm_per_a,
+        "sea": robot.sea.torque_constant_nm_per_a,
+    }
+    sea = robot.sea.model_copy(update={"torque_constant_nm_per_a": 2.0})
+    assert torque_constants(robot.model_copy(update={"sea": sea}))["sea"] == 2.0
 
 
 @pytest.mark.parametrize(

@@ -38,7 +38,7 @@ from crawler_control.sea_control import scheduled_setpoints, sea_specs
 from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
 from crawler_control.teleop import TELEOP_SPECS
 from crawler_control.teleop_node import TeleopNode
-from crawler_model.config import RobotParams, config_dir, load_yaml
+from crawler_model.config import RobotParams, config_dir, load_robot_file
 from crawler_model.params import defaults
 from crawler_msgs_py import qos
 from crawler_msgs_py.messages import (
@@ -612,15 +612,15 @@ def test_module_sync_feeds_the_core_and_answers_each_state_with_its_command(make
 def test_module_sync_takes_geometry_limits_and_load_from_robot_yaml(make):
     h = make(ModuleSyncNode)
     robot = RobotParams.from_yaml()
-    data = load_yaml("robot.yaml")["robot"]
+    data = load_robot_file().robot
     c = h.node.core.config
     assert (c.sprocket_radius_m, c.module_diameter_m, c.motors_per_module) == (
         robot.sprocket_radius_m,
         robot.module_diameter_m,
         robot.motors_per_module,
     )
-    assert c.max_drive_speed_radps == data["drive"]["no_load_speed_radps"]
-    assert c.max_roll_speed_radps == data["roll"]["no_load_speed_radps"]
+    assert c.max_drive_speed_radps == data.drive.no_load_speed_radps
+    assert c.max_roll_speed_radps == data.roll.no_load_speed_radps
     # Vertical (load.incline_deg 90) with the full feed-forward: the drives carry the weight.
     assert h.node.params["load.incline_deg"] == 90.0
     assert c.load_n == pytest.approx(robot.total_weight_n)

@@ -19,15 +19,15 @@ from crawler_control.sea_control import (
     scheduled_setpoints,
     sea_specs,
 )
-from crawler_model.config import RobotParams, load_yaml
+from crawler_model.config import RobotParams, load_robot_file
 from crawler_model.statics import PipeCase, solve
 from crawler_msgs_py.messages import RobotState, SeaCommand, SeaSetpoint
 from crawler_msgs_py.names import ALL_JOINTS
 
-ROBOT = load_yaml("robot.yaml")["robot"]
-SEA = ROBOT["sea"]
-K_S = SEA["spring_stiffness_nm_per_rad"]
-OMEGA_MAX = SEA["no_load_speed_radps"]
+ROBOT = load_robot_file().robot
+SEA = ROBOT.sea
+K_S = SEA.spring_stiffness_nm_per_rad
+OMEGA_MAX = SEA.no_load_speed_radps
 DT = 0.001
 M2, M3 = ALL_JOINTS.index("j2_sea_motor"), ALL_JOINTS.index("j3_sea_motor")
 J2, J3 = ALL_JOINTS.index("j2"), ALL_JOINTS.index("j3")
@@ -37,12 +37,12 @@ class SeaPlant:
     """Both SEAs (identical), integrated at 10 kHz, sampled at 1 kHz."""
 
     def __init__(self, joint_rad=0.3, friction=1.0, coulomb=None):
-        self.inertia = SEA["rotor_inertia_kgm2"] * SEA["gear_ratio"] ** 2
-        self.viscous = SEA["viscous_friction_nms_per_rad"] * friction
-        self.coulomb = SEA["coulomb_friction_nm"] * friction if coulomb is None else coulomb
-        self.stall = SEA["saturation_torque_nm"]
-        self.q_motor = 2 * math.pi / (SEA["encoder_counts_per_motor_rev"] * SEA["gear_ratio"])
-        self.q_joint = 2 * math.pi / ROBOT["springs"]["joint_encoder_counts_per_rev"]
+        self.inertia = SEA.rotor_inertia_kgm2 * SEA.gear_ratio**2
+        self.viscous = SEA.viscous_friction_nms_per_rad * friction
+        self.coulomb = SEA.coulomb_friction_nm * friction if coulomb is None else coulomb
+        self.stall = SEA.saturation_torque_nm
+        self.q_motor = 2 * math.pi / (SEA.encoder_counts_per_motor_rev * SEA.gear_ratio)
+        self.q_joint = 2 * math.pi / ROBOT.springs.joint_encoder_counts_per_rev
         self.window = round(0.01 / DT)
         self.joint = np.array([joint_rad, joint_rad])
         self.motor = self.joint.copy()
@@ -52,7 +52,7 @@ class SeaPlant:
 
     def torque(self):
         """True spring torque, Nm."""
-        return K_S * (self.motor - self.joint) + SEA["spring_damping_nms_per_rad"] * self.speed
+        return K_S * (self.motor - self.joint) + SEA.spring_damping_nms_per_rad * self.speed
 
     def _available(self, u):
         w = self.speed
@@ -101,9 +101,9 @@ def config(**limits):
 def test_defaults_come_from_robot_yaml():
     assert DEFAULT.stiffness_nm_per_rad == K_S
     assert DEFAULT.limits.setpoint_rate_nm_per_s == pytest.approx(K_S * OMEGA_MAX)
-    assert DEFAULT.limits.max_motor_torque_nm == SEA["saturation_torque_nm"]
-    assert DEFAULT.limits.torque_limit_nm == ROBOT["springs"]["joint_torque_limit_nm"]
-    assert DEFAULT.limits.deflection_limit_rad == pytest.approx(0.9 * SEA["deflection_limit_rad"])
+    assert DEFAULT.limits.max_motor_torque_nm == SEA.saturation_torque_nm
+    assert DEFAULT.limits.torque_limit_nm == ROBOT.springs.joint_torque_limit_nm
+    assert DEFAULT.limits.deflection_limit_rad == pytest.approx(0.9 * SEA.deflection_limit_rad)
     assert {s.name for s in sea_specs(RobotParams.from_yaml())} >= {"k_p", "schedule.model"}
     with pytest.raises(ValueError, match="expected 2 values"):
         SeaConfig.from_params({"deflection_offset_rad": [0.0]}, RobotParams.from_yaml())
@@ -227,7 +227,7 @@ def test_anti_windup_limits_overshoot_after_saturation():
     settle(ctrl, plant, [0.0, 0.0], 0.2)
     plant.coulomb = 5.0  # jammed gearbox
     settle(ctrl, plant, [0.3, 0.3], 1.0)
-    plant.coulomb = SEA["coulomb_friction_nm"]  # freed
+    plant.coulomb = SEA.coulomb_friction_nm  # freed
     trace, _ = settle(ctrl, plant, [0.3, 0.3], 0.5)
     assert trace[:, 0].max() < 0.3 * 1.10
 

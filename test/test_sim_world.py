@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -10,7 +11,7 @@ import pybullet
 import pytest
 from pybullet_utils import bullet_client
 
-from crawler_model.config import RobotParams, config_dir
+from crawler_model.config import RobotParams, config_dir, load_robot_file, load_yaml
 from crawler_model.pipes import PipePath, plan_world, ring_pieces
 from crawler_model.scenario import ScenarioError, load_scenario, scenario_names
 from crawler_sim_bridge.model import SimModel
@@ -181,6 +182,22 @@ def test_urdf_masses_and_joints_follow_table_one() -> None:
     assert float(joints["j2"].find("origin").get("xyz").split()[0]) == pytest.approx(
         params.module_length_m / 2
     )
+
+
+def test_sim_model_validates_the_mapping_as_the_robot_file(tmp_path) -> None:
+    data = load_yaml("robot.yaml")
+    model = SimModel.from_file(load_robot_file())
+    assert SimModel.from_dict(data) == model == SimModel.from_yaml()
+    data["simulation"]["pipe"]["facets"] = 4
+    with pytest.raises(
+        ValueError, match=r"^robot\.yaml: simulation\.pipe\.facets: Input should be greater"
+    ):
+        SimModel.from_dict(data)
+    text = (config_dir() / "robot.yaml").read_text()
+    bad = tmp_path / "robot.yaml"
+    bad.write_text(text.replace("yoke_mass_kg: 0.005", "yoke_mass_kg: 0.2"))
+    with pytest.raises(ValueError, match=rf"^{re.escape(str(bad))}: simulation\.yoke_mass_kg: "):
+        SimModel.from_yaml(bad)
 
 
 def test_model_reads_actuator_data() -> None:

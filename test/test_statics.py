@@ -11,7 +11,7 @@ import pytest
 from scipy.linalg import null_space
 
 from crawler_model import equilibrium, geometry, statics
-from crawler_model.config import RobotParams, config_dir, load_yaml
+from crawler_model.config import RobotFile, RobotParams, config_dir, load_robot_file, load_yaml
 from crawler_model.geometry import GeometryError
 from crawler_model.statics import PipeCase
 from crawler_model.sweep import sweep
@@ -40,6 +40,7 @@ def _system(params, case, model):
 def test_config_is_table_one(params):
     assert (config_dir() / "robot.yaml").is_file()
     assert load_yaml("robot.yaml")["robot"]["module"]["mass_kg"] == pytest.approx(0.150)
+    assert load_robot_file().robot.module.mass_kg == pytest.approx(0.150)
     assert params.module_length_m == pytest.approx(0.14)
     assert params.traction_limit_n == pytest.approx(80.0)  # 2 τmax / (d/2)
     assert params.total_weight_n == pytest.approx(WEIGHT_N)
@@ -53,6 +54,70 @@ def test_explicit_config_path(tmp_path, params):
     bad = tmp_path / "bad.yaml"
     bad.write_text("robot: {gravity_mps2: 9.81}\n")
     with pytest.raises(ValueError, match=r"bad\.yaml: missing key robot\.pipe_diameter_range_m"):
+        RobotParams.from_yaml(bad)
+
+
+def test_robot_file_is_the_one_reader_of_robot_yaml():
+    file = load_robot_file()
+    assert isinstance(file, RobotFile)
+    assert RobotParams.from_dict(load_yaml("robot.yaml")) == RobotParams.from_yaml()
+    assert RobotParams.from_dict(file) == RobotParams.from_spec(file.robot)
+    assert RobotParams.from_spec(file.robot) == RobotParams.from_yaml()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "needle"),
+    [
+        (
+            "yoke_mass_kg: 0.005",
+            "yoke_mass_kg: 0.150",
+            r"simulation\.yoke_mass_kg: 0\.15 is not below robot\.module\.mass_kg 0\.15",
+        ),
+        (
+            "yoke_mass_kg: 0.005",
+            "yoke_mass_kg: 0.0",
+            r"simulation\.yoke_mass_kg: Input should be greater than 0",
+        ),
+        (
+            "pipe_friction: 1.0",
+            "pipe_friction: 0.0",
+            r"simulation\.pipe_friction: Input should be greater than 0",
+        ),
+        (
+            "collision_spheres: 3",
+            "collision_spheres: 1",
+            r"simulation\.collision_spheres: Input should be greater than or equal to 2",
+        ),
+        (
+            "facets: 32",
+            "facets: 4",
+            r"simulation\.pipe\.facets: Input should be greater than or equal to 8",
+        ),
+        (
+            "track_mass_kg: 0.02",
+            "track_mass_kg: 0",
+            r"robot\.drive\.track_mass_kg: Input should be greater than 0",
+        ),
+        (
+            "torque_constant_nm_per_a: 1.33",
+            "torque_constant_nm_per_a: 0",
+            r"robot\.drive\.torque_constant_nm_per_a: Input should be greater than 0",
+        ),
+        (
+            "stiffness_nm_per_deg: [0.0096, 0.0056, 0.0042, 0.0053]",
+            "stiffness_nm_per_deg: [0.0096, 0.0056, 0.0042]",
+            r"robot\.springs\.stiffness_nm_per_deg\[3\]: missing",
+        ),
+    ],
+)
+def test_robot_file_checks_ranges_and_names_the_path_and_the_field(tmp_path, old, new, needle):
+    text = (config_dir() / "robot.yaml").read_text()
+    assert text.count(old) == 1
+    bad = tmp_path / "robot.yaml"
+    bad.write_text(text.replace(old, new))
+    with pytest.raises(ValueError, match=rf"^{re.escape(str(bad))}: {needle}"):
+        load_robot_file(bad)
+    with pytest.raises(ValueError, match=rf"^{re.escape(str(bad))}: {needle}"):
         RobotParams.from_yaml(bad)
 
 

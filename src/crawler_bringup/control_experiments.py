@@ -14,7 +14,7 @@ import numpy as np
 
 from crawler_bringup.closed_loop import ClosedLoop
 from crawler_control.roll_alignment import Phase
-from crawler_model.config import load_yaml
+from crawler_model.config import RobotParams
 from crawler_msgs_py.messages import SeaSetpoint
 from crawler_msgs_py.names import SEA_JOINTS
 
@@ -22,8 +22,8 @@ from crawler_msgs_py.names import SEA_JOINTS
 def speed_bound_hz(amplitude_nm: float) -> float:
     """The motor-speed bound on the torque bandwidth for a sine of amplitude A (Nm):
     f ≤ ω_max k_s / (2π A), with the SEA motor's no-load speed and k_s from robot.yaml."""
-    sea = load_yaml("robot.yaml")["robot"]["sea"]
-    rate = float(sea["no_load_speed_radps"]) * float(sea["spring_stiffness_nm_per_rad"])
+    robot = RobotParams.from_yaml()
+    rate = robot.sea_no_load_speed_radps * robot.sea_stiffness_nm_per_rad
     return rate / (2.0 * math.pi * amplitude_nm)
 
 

@@ -53,7 +53,7 @@ from crawler_hw_bridge.wiring import (
     command_signals,
     torque_constants,
 )
-from crawler_model.config import load_yaml, resolve_config
+from crawler_model.config import RobotSpec, load_robot_file, resolve_config
 from crawler_msgs_py.backend import Backend, BackendSample
 from crawler_msgs_py.messages import Diagnostic, ImuState, Level, RobotCommand, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, SEA_JOINTS, SEA_MOTORS
@@ -105,15 +105,16 @@ class CanBackend(Backend):
         log_clock: time stamps for frames the host sends (default: ``clock``; wall time suits
             logs of a real bus, whose received frames carry kernel time).
         codec: the protocol (default: ``config.dbc_file`` with ``config.node_ids``).
-        robot_yaml: parsed robot.yaml (default: the installed one) for torque constants, SEA
-            and spring stiffness.
+        robot: the ``robot`` section of robot.yaml (default: the installed one, see
+            `crawler_model.config.load_robot_file`) for torque constants, SEA and spring
+            stiffness.
         spring_model: J1/J4 spring ``(stiffness Nm/rad, preload Nm, reference rad)``, two
             values each, for their torque estimate τ = preload − k (q − reference); default:
             robot.yaml stiffness with the configured preload/reference.
 
     Raises:
         CanInitError: the DBC cannot be loaded or does not match the node ids.
-        ValueError: robot.yaml lacks a value the estimates need.
+        ValueError: the default robot.yaml is invalid.
     """
 
     simulated = False
@@ -126,7 +127,7 @@ class CanBackend(Backend):
         clock: Callable[[], float] = time.monotonic,
         log_clock: Callable[[], float] | None = None,
         codec: Codec | None = None,
-        robot_yaml: Mapping[str, Any] | None = None,
+        robot: RobotSpec | None = None,
         spring_model: SpringModel | None = None,
     ):
         self.config = config if config is not None else CanConfig.from_params({})
@@ -141,13 +142,14 @@ class CanBackend(Backend):
         missing = sorted(set(BOARDS) - set(codec.boards))
         if missing:
             raise CanInitError(f"DBC lacks board(s) {missing}")
-        robot = (load_yaml("robot.yaml") if robot_yaml is None else robot_yaml)["robot"]
-        self._kt = torque_constants({"robot": robot})
-        self._sea_k = float(robot["sea"]["spring_stiffness_nm_per_rad"])
+        if robot is None:
+            robot = load_robot_file().robot
+        self._kt = torque_constants(robot)
+        self._sea_k = robot.sea.spring_stiffness_nm_per_rad
         if spring_model is None:
-            k_deg = robot["springs"]["stiffness_nm_per_deg"]
+            k_deg = robot.springs.stiffness_nm_per_deg
             spring_model = (
-                [math.degrees(float(k_deg[0])), math.degrees(float(k_deg[-1]))],
+                [math.degrees(k_deg[0]), math.degrees(k_deg[-1])],
                 cfg.spring_preload_nm,
                 cfg.spring_reference_rad,
             )

@@ -8,11 +8,9 @@ spring-joint encoders, M2 carries the IMU, as ``base_link`` lies on module 2's a
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 
-from crawler_model.config import load_yaml
+from crawler_model.config import RobotSpec, load_robot_file
 from crawler_msgs_py.names import MODULES, SEA_JOINTS
 
 
@@ -122,20 +120,16 @@ BOARDS: tuple[str, ...] = tuple(dict.fromkeys(w.board for w in WIRING))
 ACTUATOR_GROUPS: tuple[str, ...] = ("drive", "roll", "sea")
 
 
-def torque_constants(robot_yaml: Mapping[str, Any] | None = None) -> dict[str, float]:
-    """``torque_constant_nm_per_a`` of each actuator group from robot.yaml (Nm/A at the output).
+def torque_constants(robot: RobotSpec | None = None) -> dict[str, float]:
+    """``torque_constant_nm_per_a`` of each actuator group (Nm/A at the output) of ``robot``
+    (default: the ``robot`` section of the installed robot.yaml, see
+    `crawler_model.config.load_robot_file`, which checks that each is > 0).
 
     Raises:
-        ValueError: a group lacks the key or its value is not > 0.
+        ValueError: the default robot.yaml is invalid.
     """
-    robot = (load_yaml("robot.yaml") if robot_yaml is None else robot_yaml)["robot"]
-    constants = {}
-    for group in ACTUATOR_GROUPS:
-        value = robot.get(group, {}).get("torque_constant_nm_per_a")
-        if not isinstance(value, int | float) or not value > 0:
-            raise ValueError(f"robot.yaml: robot.{group}.torque_constant_nm_per_a must be > 0")
-        constants[group] = float(value)
-    return constants
+    spec = load_robot_file().robot if robot is None else robot
+    return {group: getattr(spec, group).torque_constant_nm_per_a for group in ACTUATOR_GROUPS}
 
 
 def command_signals(board: str) -> dict[str, list[tuple[str, str, str]]]:

@@ -2,9 +2,11 @@
 
 `config_dir()` finds the configuration directory of an installed package (ament index, then
 ``<prefix>/share/omnicrawler/config``) or of the source tree; `load_yaml()` reads any file there.
-:class:`RobotFile` is the typed model of ``robot.yaml`` (every key, its type and range) and
-`RobotParams.from_yaml()` validates the file against it and keeps what the statics model and
-the controllers use as a frozen dataclass.
+:class:`RobotFile` is the typed model of ``robot.yaml`` (every key, its type and range) and the
+one way in to the file: `load_robot_file()` reads and validates it, and every reader (the
+statics model, the controllers, the simulator, the CAN bridge) takes its values from there.
+`RobotParams.from_yaml()` keeps what the statics model and the controllers use as a frozen
+dataclass.
 """
 
 from __future__ import annotations
@@ -84,16 +86,6 @@ def load_yaml(name: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a YAML mapping at the top level")
     return data
-
-
-def lookup(data: dict[str, Any], dotted: str) -> Any:
-    """``data["a"]["b"]`` for ``dotted`` "a.b". Raises ValueError "missing key a.b"."""
-    node: Any = data
-    for key in dotted.split("."):
-        if not isinstance(node, dict) or key not in node:
-            raise ValueError(f"missing key {dotted}")
-        node = node[key]
-    return node
 
 
 class ModuleSpec(Section):
@@ -213,6 +205,28 @@ class RobotFile(Section):
     robot: RobotSpec
     simulation: SimulationSpec
 
+    @model_validator(mode="after")
+    def _yoke_lighter_than_module(self) -> RobotFile:
+        yoke, module = self.simulation.yoke_mass_kg, self.robot.module.mass_kg
+        if not yoke < module:
+            raise ValueError(
+                f"simulation.yoke_mass_kg: {yoke} is not below robot.module.mass_kg {module}"
+            )
+        return self
+
+
+def load_robot_file(path: str | Path | None = None) -> RobotFile:
+    """``robot.yaml`` from `config_dir()` (or an explicit ``path``) validated as
+    :class:`RobotFile`.
+
+    Raises:
+        FileNotFoundError: the file is missing (see `resolve_config`).
+        ValueError: the file is not a mapping, or a key is missing, unknown or out of range
+            (the message names the file's path and the key).
+    """
+    name = ROBOT_YAML if path is None else path
+    return parse(RobotFile, load_yaml(name), str(resolve_config(name)))
+
 
 @dataclass(frozen=True)
 class RobotParams:
@@ -268,13 +282,18 @@ class RobotParams:
 
     @classmethod
     def from_dict(cls, data: Any, source: str = ROBOT_YAML) -> RobotParams:
-        """Build from the parsed ``robot.yaml`` mapping (validated as :class:`RobotFile`).
+        """Build from the parsed ``robot.yaml`` mapping (validated as :class:`RobotFile`; a
+        :class:`RobotFile` is taken as it is).
 
         Raises:
             ValueError: a key is missing, unknown or out of range (the message names
                 ``source`` and the key).
         """
-        robot = parse(RobotFile, data, source).robot
+        return cls.from_spec(parse(RobotFile, data, source).robot)
+
+    @classmethod
+    def from_spec(cls, robot: RobotSpec) -> RobotParams:
+        """Build from the validated ``robot`` section."""
         return cls(
             gravity_mps2=robot.gravity_mps2,
             module_count=robot.module.count,
@@ -307,5 +326,4 @@ class RobotParams:
             FileNotFoundError: the file is missing.
             ValueError: see `from_dict`.
         """
-        name = ROBOT_YAML if path is None else path
-        return cls.from_dict(load_yaml(name), str(resolve_config(name)))
+        return cls.from_spec(load_robot_file(path).robot)

@@ -34,7 +34,7 @@ import numpy as np
 import pybullet
 from scipy.spatial.transform import Rotation
 
-from crawler_model.config import RobotParams, load_yaml
+from crawler_model.config import RobotParams
 from crawler_model.pipes import PipeWorld, plan_world
 from crawler_model.scenario import Scenario, load_scenario
 from crawler_msgs_py.backend import Backend, BackendSample
@@ -111,7 +111,7 @@ class SimBackend(Backend):
             raise ValueError(f"physics_hz = {physics_hz!r}: must be in [50, 10000] Hz")
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         if model is None:
-            model = SimModel.from_dict(load_yaml("robot.yaml"))
+            model = SimModel.from_yaml()
         if params is not None:
             model = replace(model, robot=params)
         self.model = model
