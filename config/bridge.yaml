@@ -31,7 +31,7 @@ bridge:
     reopen_backoff_max_s: 2.0       # ... up to this
     log_file: ""                    # .asc or .blf: log every frame (python-can format), "" = off
     # --- can and can-emulated: the boards ---
-    rx_timeout_s: 0.05              # a board silent this long is stale: its actuators get zero
+    rx_timeout_s: 0.05              # a board silent this long is stale: it is sent the hold
     board_heartbeat_timeout_s: 0.3  # sent to the boards: their watchdog on the host heartbeat
     board_setpoint_timeout_s: 0.1   # sent to the boards: their watchdog on each setpoint frame
     auto_enable: true               # enable the boards once all are ready (else: enable service)

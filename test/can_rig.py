@@ -73,7 +73,8 @@ class Rig:
 
         self.plant = EchoPlant()
         self.plant.start()
-        self.channel = f"can-test-{uuid.uuid4().hex}"
+        # not ending in digits: python-can's BLF writer takes a trailing number for the channel
+        self.channel = f"can-{uuid.uuid4().hex}-test"
         self.emulator = FirmwareEmulator(self.plant, self.channel, **emulator_kwargs)
         self.emulator.start()
         self.spy = can.Bus(interface="virtual", channel=self.channel, preserve_timestamps=True)

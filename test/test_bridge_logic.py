@@ -16,7 +16,7 @@ from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand
 
 MODULE = "module_commands"
 SEA = "sea_commands"
-MOVE = ModuleCommand(velocity=np.full(9, 4.0))
+MOVE = ModuleCommand(velocity=np.full(9, 4.0), effort=np.full(9, 0.05))  # with a feed-forward
 TORQUE = SeaCommand(effort=[0.3, 0.2])
 
 
@@ -28,11 +28,11 @@ def _actuated(gate, now_s):
 @pytest.mark.parametrize(
     ("module_rx_s", "sea_rx_s", "now_s", "expected"),
     [
-        (None, None, 0.0, (0.0, 0.0)),  # nothing commanded yet: safe state
+        (None, None, 0.0, (0.0, 0.0)),  # nothing commanded yet: the (zero) idle command
         (0.0, 0.0, 0.2, (4.0, 0.3)),  # exactly at the timeout: still fresh
-        (0.0, 0.0, 0.2001, (0.0, 0.0)),  # just past it: both zeroed
+        (0.0, 0.0, 0.2001, (0.0, 0.3)),  # just past it: both hold (no motion, SEAs clamping)
         (0.0, 0.15, 0.3, (0.0, 0.3)),  # per stream: the silent one only
-        (0.15, 0.0, 0.3, (4.0, 0.0)),
+        (0.15, 0.0, 0.3, (4.0, 0.3)),
     ],
 )
 def test_watchdog_table(module_rx_s, sea_rx_s, now_s, expected):
@@ -44,17 +44,20 @@ def test_watchdog_table(module_rx_s, sea_rx_s, now_s, expected):
     assert _actuated(gate, now_s) == pytest.approx(expected)
 
 
-def test_idle_streams_hold_the_backends_idle_command_until_commanded_then_time_out_to_zero():
-    hold = RobotCommand(sea=SeaCommand(effort=[0.37, 0.28]))
-    gate = CommandGate(0.2, idle=hold)
+def test_idle_streams_actuate_the_backends_idle_command_until_commanded_then_hold_the_last():
+    idle = RobotCommand(sea=SeaCommand(effort=[0.37, 0.28]))
+    gate = CommandGate(0.2, idle=idle)
     assert _actuated(gate, 5.0) == (0.0, 0.37)  # never commanded: the backend's idle
+    gate.set_e_stop(True)
+    assert _actuated(gate, 5.0) == (0.0, 0.37)  # an e-stop holds the idle clamping too
+    gate.set_e_stop(False)
     gate.accept(TORQUE, 5.0)
     assert _actuated(gate, 5.1) == (0.0, 0.3)
-    assert _actuated(gate, 5.3) == (0.0, 0.0)  # commands stopped: safe state, not the idle
+    assert _actuated(gate, 5.3) == (0.0, 0.3)  # commands stopped: the last clamping holds
     gate.set_e_stop(True)
-    assert _actuated(gate, 5.3) == (0.0, 0.0)
+    assert _actuated(gate, 5.3) == (0.0, 0.3)
     gate.set_e_stop(False)
-    assert _actuated(gate, 5.4) == (0.0, 0.37)  # holds dropped: idle again
+    assert _actuated(gate, 5.4) == (0.0, 0.3)  # still holding after the clear
 
 
 def test_watchdog_trip_and_resume_are_reported_once():
@@ -72,26 +75,38 @@ def test_watchdog_trip_and_resume_are_reported_once():
     assert gate.drain_events() == ["module_commands: commands resumed"]
 
 
-def test_e_stop_latches_until_cleared_and_clearing_needs_fresh_commands():
+def test_e_stop_holds_until_cleared_and_clearing_needs_fresh_commands():
     gate = CommandGate(0.2)
     gate.accept(MOVE, 0.0)
+    gate.accept(TORQUE, 0.0)
     assert gate.set_e_stop(True) and not gate.set_e_stop(True)
-    gate.accept(MOVE, 0.05)  # commands during the e-stop do not move anything
-    assert _actuated(gate, 0.05) == (0.0, 0.0)
+    gate.accept(MOVE, 0.05)  # commands during the e-stop do not move anything ...
+    gate.accept(SeaCommand.zero(), 0.05)  # ... nor unclamp it
+    held = gate.command(0.05)
+    assert np.all(held.module.velocity == 0.0)  # drives and roll at zero speed ...
+    assert np.all(held.module.effort == 0.05)  # ... still carrying the weight
+    assert list(held.sea.effort) == [0.3, 0.2]  # the SEAs keep clamping
     assert gate.set_e_stop(False)
-    assert _actuated(gate, 0.06) == (0.0, 0.0)  # the held command was dropped
+    assert _actuated(gate, 0.06) == (0.0, 0.3)  # still held: no stale command moves it
     gate.accept(MOVE, 0.07)
-    assert _actuated(gate, 0.07)[0] == 4.0
+    assert _actuated(gate, 0.07) == (4.0, 0.3)
 
 
-def test_disarm_zeroes_and_rearm_needs_fresh_commands():
+def test_disarm_is_the_one_release_and_rearm_needs_fresh_commands():
     gate = CommandGate(0.2)
     gate.accept(TORQUE, 0.0)
+    gate.set_e_stop(True)
     assert gate.set_enabled(False)
-    assert _actuated(gate, 0.0) == (0.0, 0.0)
+    assert _actuated(gate, 0.0) == (0.0, 0.0)  # released, even under the e-stop
+    gate.set_e_stop(False)
     assert gate.set_enabled(True)
     assert _actuated(gate, 0.01) == (0.0, 0.0)
-    assert gate.drain_events() == ["actuators disarmed", "actuators armed"]
+    events = gate.drain_events()
+    assert events[events.index("actuators disarmed: released") :] == [
+        "actuators disarmed: released",
+        "e-stop cleared: holding until fresh commands arrive",
+        "actuators armed",
+    ]
 
 
 @pytest.mark.parametrize("bad", [0.0, -0.1, math.nan])

@@ -39,9 +39,9 @@ IDLE = RobotCommand(sea=SeaCommand(effort=[0.3, 0.25]))
 BACKEND_DIAG = Diagnostic("omnicrawler/fake_backend: bus", Level.OK, "fine", {"frames": "7"})
 
 # What a write actuates, "<module stream>+<SEA stream>" (see kind()):
-IDLE_K = "zero+hold"  # nothing commanded (or the module stream zeroed by its watchdog)
+IDLE_K = "zero+hold"  # nothing commanded, or the hold: drives still, SEAs clamping
 CRAWL_K = "crawl+hold"  # the crawl command; the SEA stream, never commanded, keeps its hold
-SAFE_K = "zero+zero"  # the safe state: everything zero
+RELEASED_K = "zero+zero"  # disarmed: everything zero
 
 
 def kind(command: RobotCommand) -> str:
@@ -174,7 +174,7 @@ def test_a_backend_without_time_or_ground_truth_gets_no_clock_and_no_truth_topic
         Topics.ROBOT_DESCRIPTION,
     ):
         assert "/" + absent.lstrip("/") not in topics, absent
-    assert kinds(backend.writes) == [SAFE_K] * len(backend.writes)  # no idle command: zero
+    assert kinds(backend.writes) == [RELEASED_K] * len(backend.writes)  # no idle command: zero
 
 
 def test_shutdown_stops_the_backend_and_the_loop(rig):
@@ -283,7 +283,7 @@ def test_watchdog_zeroes_the_silent_stream_command_timeout_after_its_last_comman
     assert final["sea_commands.status"] == "idle"
 
 
-def test_e_stop_writes_the_safe_state_until_cleared_then_waits_for_fresh_commands(rig):
+def test_e_stop_holds_until_cleared_then_waits_for_fresh_commands(rig):
     from std_msgs.msg import Bool
 
     backend = FakeBackend(initial_command=IDLE)
@@ -296,18 +296,19 @@ def test_e_stop_writes_the_safe_state_until_cleared_then_waits_for_fresh_command
 
     probe.pubs[Topics.E_STOP].publish(Bool(data=True))
     assert spin_until(executor, lambda: probe.last_level("safety") is Level.ERROR, 5.0)
-    assert probe.statuses("safety")[-1].message == "e-stop latched: safe state"
+    assert probe.statuses("safety")[-1].message == "e-stop latched: holding"
     n, n_sent = len(backend.writes), len(sent)
-    # Commands keep coming: the e-stop must win, drives and SEAs alike.
+    # Commands keep coming: the e-stop must win. The hold: drives at zero speed, the SEAs
+    # keep clamping (here the idle preload: their stream was never commanded).
     assert spin_until(
         executor, lambda: len(backend.writes) >= n + 30 and len(sent) >= n_sent + 30, 5.0
     )
-    assert runs(kinds(backend.writes))[-2:] == [CRAWL_K, SAFE_K]
-    assert set(kinds(backend.writes[n:])) == {SAFE_K}
+    assert runs(kinds(backend.writes))[-2:] == [CRAWL_K, IDLE_K]
+    assert set(kinds(backend.writes[n:])) == {IDLE_K}
     assert backend.e_stops == [True]
 
-    # Cleared while no command comes: the crawl held from before is dropped, the backend gets
-    # its idle command until a fresh command arrives.
+    # Cleared while no command comes: the robot stays held (no stale crawl) until a fresh
+    # command arrives.
     probe.answering = False
     assert spin_until(executor, lambda: module_age_s(bridge) >= 0.05, 5.0)  # none in flight
     probe.pubs[Topics.E_STOP].publish(Bool(data=False))
@@ -343,9 +344,9 @@ def test_disarming_writes_the_safe_state_until_armed(rig):
     assert spin_until(
         executor, lambda: len(backend.writes) >= n + 30 and len(sent) >= n_sent + 30, 5.0
     )
-    assert set(kinds(backend.writes[n:])) == {SAFE_K}
+    assert set(kinds(backend.writes[n:])) == {RELEASED_K}
     assert spin_until(executor, lambda: probe.last_level("safety") is Level.WARN, 5.0)
-    assert probe.statuses("safety")[-1].message == "disarmed: safe state"
+    assert probe.statuses("safety")[-1].message == "disarmed: released"
     response = enable(True)
     assert response.success and response.message == "armed"
     assert spin_until(executor, lambda: kinds(backend.writes)[-1] == CRAWL_K, 5.0)

@@ -79,8 +79,9 @@ def test_the_sim_fills_every_state_topic(rig):
 
 def test_commands_move_the_robot_and_the_safe_state_stops_it(rig):
     """Over the contract topics: commanded, the chains turn; when the commands stop, the
-    watchdog stops the drives; commanded again, they turn again; e-stopped, drives and SEAs are
-    without command; cleared, fresh commands move the robot again."""
+    watchdog stops the drives; commanded again, they turn again; e-stopped, the robot is held
+    (drives at zero speed, the SEAs clamping) and does not slide; cleared, fresh commands move
+    the robot again."""
     from std_msgs.msg import Bool
 
     bridge, probe, executor = rig(real_time_factor=0.0, command_timeout_s=0.1)
@@ -103,7 +104,7 @@ def test_commands_move_the_robot_and_the_safe_state_stops_it(rig):
     assert drive_speed(before) > 0.75 * SPROCKET_RADPS  # the commands drive the chains
     assert before.select(SEA_MOTORS, "effort").min() > 0.1  # SEAs hold their preload
 
-    probe.answering = False  # the commands stop: the watchdog zeroes the drives ...
+    probe.answering = False  # the commands stop: the watchdog holds the drives ...
     trip_s = sent[-1] + 0.1
     run_to(bridge, probe, executor, trip_s + 0.25)
     assert max(drive_speed(s) for s in states_after(trip_s + 0.1)) < 0.5 * SPROCKET_RADPS
@@ -116,12 +117,15 @@ def test_commands_move_the_robot_and_the_safe_state_stops_it(rig):
     probe.pubs[Topics.E_STOP].publish(Bool(data=True))
     assert spin_until(executor, lambda: probe.last_level("safety") is Level.ERROR, 5.0)
     latched_s = bridge.now_s()
+    n_truth = len(probe.msgs[Topics.GROUND_TRUTH_CONTACTS])
     run_to(bridge, probe, executor, latched_s + 0.15)  # commands keep coming: the e-stop wins
     tail = states_after(latched_s + 0.1)
-    # Drives commanded to zero speed (the chains are still dragged as the unclamped robot
-    # slides, faster the longer it slides), SEA motors without torque.
-    assert max(drive_speed(s) for s in tail) < 0.25 * SPROCKET_RADPS
-    assert max(abs(s.select(SEA_MOTORS, "effort")).max() for s in tail) < 1e-9
+    # Held: drives at zero speed, the SEA motors keep their clamping torque, the robot stays.
+    assert max(abs(drive_speed(s)) for s in tail) < 0.05 * SPROCKET_RADPS
+    assert min(s.select(SEA_MOTORS, "effort").min() for s in tail) > 0.1
+    truth = probe.msgs[Topics.GROUND_TRUTH_CONTACTS][n_truth + 1 :]  # (sensor QoS: sampled)
+    axial = [ContactTruth.from_msg(m).axial_position_m for m in truth]
+    assert len(axial) >= 3 and max(axial) - min(axial) < 0.5e-3, axial
 
     probe.pubs[Topics.E_STOP].publish(Bool(data=False))
     assert spin_until(executor, lambda: probe.last_level("safety") is Level.OK, 5.0)

@@ -1,16 +1,20 @@
 """CanBackend against the firmware emulator: safety rules and every fault-injection hook.
 
 The plant is the EchoPlant of can_rig.py (commands in, integrated positions out — not physics):
-these tests are about what crosses the bus and when.
+these tests are about what crosses the bus and when. The safe state holds (zero speed, the
+feed-forward and SEA torques kept); only an explicit disable releases. That the hold keeps the
+robot in a vertical pipe is test_can_hold.py's.
 """
 
 import math
+from dataclasses import replace
 
 import can
 import numpy as np
 import pytest
 
 from can_rig import Rig
+from crawler_hw_bridge.backend import CanBackend
 from crawler_hw_bridge.bus import BusHealth
 from crawler_hw_bridge.codec import BoardState, ConfigKey, Decoded, Fault
 from crawler_hw_bridge.errors import CanTimeoutError
@@ -21,9 +25,13 @@ from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaComm
 from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS
 
 MOVE = RobotCommand(
-    ModuleCommand(velocity=np.full(len(MODULE_ACTUATORS), 2.0)),
+    ModuleCommand(
+        velocity=np.full(len(MODULE_ACTUATORS), 2.0), effort=np.full(len(MODULE_ACTUATORS), 0.1)
+    ),
     SeaCommand(effort=np.array([0.3, -0.2])),
 )
+HELD = MOVE.hold()  # zero speed, feed-forward and SEA torques kept
+TORQUES = np.r_[MOVE.module.effort, MOVE.sea.effort]
 J = {n: i for i, n in enumerate(ALL_JOINTS)}
 
 
@@ -41,6 +49,19 @@ def _diag(rig, suffix):
 
 def _plant_velocity(rig, joint):
     return rig.plant.commands[-1][1].module.velocity[MODULE_ACTUATORS.index(joint)]
+
+
+def _same(a: RobotCommand, b: RobotCommand) -> bool:
+    return all(
+        np.array_equal(getattr(x, attr), getattr(y, attr))
+        for x, y in ((a.module, b.module), (a.sea, b.sea))
+        for attr in ("velocity", "effort")
+    )
+
+
+def _torques_since(rig, t0):
+    """Every torque (module feed-forward and SEA) the plant got after ``t0``, one row each."""
+    return np.array([np.r_[c.module.effort, c.sea.effort] for t, c in rig.plant.commands if t > t0])
 
 
 # --- start-up ---------------------------------------------------------------------------------
@@ -108,7 +129,7 @@ def test_wait_ready_returns_once_all_boards_are_ready_and_names_the_missing_ones
 # --- staleness --------------------------------------------------------------------------------
 
 
-def test_a_silent_board_goes_stale_its_actuators_zeroed_and_it_stays_off_until_re_enabled(rig):
+def test_a_silent_board_goes_stale_is_sent_the_hold_and_holds_until_re_enabled(rig):
     rig.run(0.3)
     t_drop = rig.plant.t
     rig.emulator.drop_board("M2")
@@ -119,23 +140,25 @@ def test_a_silent_board_goes_stale_its_actuators_zeroed_and_it_stays_off_until_r
     assert diag.level is Level.STALE and "stale" in diag.message
     assert _diag(rig, "safety").level is Level.ERROR
     m2_cmds = [v for t, v in rig.seen("M2", "DriveCmd", since=t_drop + 0.06)]
-    assert m2_cmds and all(v["VelLeft"] == 0.0 for v in m2_cmds)  # zero, sent anyway
+    assert m2_cmds and all(v["VelLeft"] == 0.0 for v in m2_cmds)  # the hold, sent anyway
+    assert all(v["TorqueFfLeft"] == pytest.approx(0.1) for v in m2_cmds)
     m1_cmds = [v for t, v in rig.seen("M1", "DriveCmd", since=t_drop + 0.06)]
     assert all(v["VelLeft"] == 2.0 for v in m1_cmds)  # the other boards carry on
     held = rig.backend.read().state.position[J["m2_drive_left"]]
     rig.run(0.1)
     assert rig.backend.read().state.position[J["m2_drive_left"]] == held  # last value kept
-    # back on the bus: its firmware watchdog had latched; it stays off until re-enabled
+    # back on the bus: its firmware watchdog had latched; it holds until re-enabled
     rig.emulator.drop_board("M2", False)
     rig.run(0.3)
     assert rig.states()["M2"] is BoardState.FAULT and not link.stale
     assert rig.emulator.boards["M2"].fault is Fault.SETPOINT_TIMEOUT  # 0.1 s, before heartbeat
-    assert "FAULT" in _diag(rig, "board M2").message
+    assert "FAULT" in _diag(rig, "board M2").message and "holding" in _diag(rig, "board M2").message
     assert _plant_velocity(rig, "m2_drive_left") == 0.0
     rig.backend.set_enabled(True)
     rig.run(0.2)
     assert rig.states()["M2"] is BoardState.ENABLED and not link.lost
     assert _plant_velocity(rig, "m2_drive_left") == 2.0
+    assert np.allclose(_torques_since(rig, t_drop), TORQUES)  # never released on the way
 
 
 def test_board_reboot_is_reconfigured_and_needs_re_enable(rig):
@@ -173,37 +196,42 @@ def test_e_stop_frame_at_once_repeated_while_latched_and_released_by_reset(rig):
     stops = [t for t, v in rig.seen("Host", "EStop", since=t0 - 1e-9) if v["Active"] == "STOP"]
     assert len(stops) == 5 and np.allclose(np.diff(stops), 0.1, atol=0.006)
     assert set(rig.states().values()) == {BoardState.ESTOP}
-    assert np.all(rig.plant.commands[-1][1].module.velocity == 0)
-    assert np.all(rig.plant.commands[-1][1].sea.effort == 0)
+    assert _same(rig.plant.commands[-1][1], HELD)  # the boards hold
     assert _diag(rig, "safety").level is Level.ERROR
+    assert _diag(rig, "safety").message == "e-stop latched: holding"
     rig.backend.set_e_stop(False)
     rig.run(0.2)
     assert rig.seen("Host", "EStop", since=t0 + 0.5)[0][1]["Active"] == "RELEASE"
     assert set(rig.states().values()) == {BoardState.ENABLED}
     assert _plant_velocity(rig, "m3_roll") == 2.0
+    # e-stop, release (ESTOP -> READY, holding) and re-enable (from the hold): never released
+    assert np.allclose(_torques_since(rig, t0), TORQUES)
 
 
-def test_stop_sends_the_e_stop_frame(rig):
+def test_stop_sends_the_e_stop_frame_and_the_boards_hold_without_the_host(rig):
     rig.run(0.3)
     rig.backend.stop()
     rig.emulator.receive_pending()
     assert rig.seen("Host", "EStop")[-1][1]["Active"] == "STOP"
     assert set(rig.states().values()) == {BoardState.ESTOP}
     rig.backend.stop()  # idempotent
+    rig.run(1.0, host=False)
+    assert set(rig.states().values()) == {BoardState.ESTOP}
+    assert _same(rig.plant.commands[-1][1], HELD)
 
 
 def test_a_new_session_releases_boards_left_in_e_stop_but_never_an_external_e_stop(rig):
     rig.run(0.3)
+    t_stop = rig.plant.t
     rig.backend.stop()
     rig.emulator.receive_pending()
-    from crawler_hw_bridge.backend import CanBackend
-
     rig.backend = CanBackend(  # a new host session on the same (e-stopped) boards
         rig.backend.config, open_bus=rig.emulator.host_bus_opener(), clock=rig.plant.now_s
     )
     rig.backend.start()
     rig.run(0.3)
     assert set(rig.states().values()) == {BoardState.ENABLED}
+    assert np.allclose(_torques_since(rig, t_stop), TORQUES)  # held across the two sessions
     rig.run(1.0)  # outside the release window an e-stop from elsewhere on the bus holds
     other = can.Bus(interface="virtual", channel=rig.channel)
     try:
@@ -213,6 +241,72 @@ def test_a_new_session_releases_boards_left_in_e_stop_but_never_an_external_e_st
         assert all(link.lost for link in rig.backend.boards.values())
     finally:
         other.shutdown()
+
+
+def test_a_new_session_without_auto_enable_keeps_the_boards_holding_until_a_disable(rig):
+    rig.run(0.3)
+    rig.backend.stop()
+    rig.emulator.receive_pending()
+    rig.backend = CanBackend(
+        replace(rig.backend.config, auto_enable=False),
+        open_bus=rig.emulator.host_bus_opener(),
+        clock=rig.plant.now_s,
+    )
+    rig.backend.start()
+    rig.run(0.3)
+    assert set(rig.states().values()) == {BoardState.READY}  # e-stop released, not enabled
+    assert _same(rig.plant.commands[-1][1], HELD)  # not enabling is no release
+    assert _diag(rig, "safety").message == "disabled (enable to arm)"
+    rig.backend.set_enabled(False)
+    rig.run(0.1)
+    assert _same(rig.plant.commands[-1][1], RobotCommand.zero())
+    assert "released" in _diag(rig, "safety").message
+
+
+# --- the explicit release ---------------------------------------------------------------------
+
+
+def test_disable_is_the_one_release_also_during_an_e_stop(rig):
+    rig.run(0.3)
+    rig.backend.set_e_stop(True)
+    rig.run(0.2)
+    assert _same(rig.plant.commands[-1][1], HELD)
+    t0 = rig.plant.t
+    rig.backend.set_enabled(False)
+    rig.run(0.1)
+    assert set(rig.states().values()) == {BoardState.ESTOP}
+    assert _same(rig.plant.commands[-1][1], RobotCommand.zero())  # SetState(IDLE) dropped the hold
+    assert _diag(rig, "safety").message == "e-stop latched"  # no longer holding
+    assert {v["Request"] for _, v in rig.seen("SEA_J2", "SetState", since=t0 - 1e-9)} == {"IDLE"}
+    sent = rig.seen("SEA_J2", "SeaCmd", since=t0 + 0.01)
+    assert sent and all(v["Torque"] == 0.0 for _, v in sent)  # zeros once disabled
+    rig.backend.set_e_stop(False)
+    rig.run(0.2)
+    assert set(rig.states().values()) == {BoardState.READY}
+    assert _same(rig.plant.commands[-1][1], RobotCommand.zero())
+    rig.backend.set_enabled(True)
+    rig.run(0.2)
+    assert set(rig.states().values()) == {BoardState.ENABLED}
+    assert _same(rig.plant.commands[-1][1], MOVE)
+    rig.backend.set_enabled(False)  # from ENABLED: IDLE -> READY, off
+    rig.run(0.1)
+    assert set(rig.states().values()) == {BoardState.READY}
+    assert _same(rig.plant.commands[-1][1], RobotCommand.zero())
+
+
+def test_a_board_fault_that_cannot_hold_releases_that_board_only(rig):
+    rig.run(0.3)
+    rig.emulator.fail_board("SEA_J2", Fault.OVERCURRENT)
+    rig.run(0.1)
+    last = rig.plant.commands[-1][1]
+    assert np.array_equal(last.sea.effort, [0.0, -0.2])  # SEA_J2 released, SEA_J3 carries on
+    assert rig.backend.boards["SEA_J2"].lost
+    assert "FAULT OVERCURRENT" in _diag(rig, "board SEA_J2").message
+    assert "released until re-enabled" in _diag(rig, "board SEA_J2").message
+    rig.backend.set_enabled(True)
+    rig.run(0.1)
+    assert rig.states()["SEA_J2"] is BoardState.ENABLED
+    assert np.array_equal(rig.plant.commands[-1][1].sea.effort, [0.3, -0.2])
 
 
 # --- commands and bad frames ------------------------------------------------------------------
@@ -281,12 +375,17 @@ def _enable(board, t):
     assert board.state is BoardState.ENABLED
 
 
+def _sea_torque(board):
+    return board.outputs()["j2_sea_motor"]["effort"]
+
+
 @pytest.mark.parametrize(
     ("feed_heartbeat", "feed_setpoint", "fault", "trip_s"),
     [(False, True, Fault.HEARTBEAT_TIMEOUT, 0.3), (True, False, Fault.SETPOINT_TIMEOUT, 0.1)],
 )
-def test_watchdog_trips_and_latches_until_an_explicit_idle(
-    feed_heartbeat, feed_setpoint, fault, trip_s
+@pytest.mark.parametrize("clear", ["ENABLE", "IDLE"])
+def test_watchdog_trips_holds_and_latches_until_an_explicit_request(
+    feed_heartbeat, feed_setpoint, fault, trip_s, clear
 ):
     board = _board()
     _enable(board, 0.1)
@@ -303,21 +402,62 @@ def test_watchdog_trips_and_latches_until_an_explicit_idle(
     assert board.fault is fault and len(reports) == 1  # reported once, on entry
     assert reports[0][0] == "FaultReport" and reports[0][1]["Code"] is fault
     assert tripped_at - 0.1 == pytest.approx(trip_s, abs=0.006)
-    assert board.outputs()["j2_sea_motor"]["effort"] == 0.0
-    # everything resumes: still latched; ENABLE alone does not clear it
+    # the host is lost: the board holds its last torque setpoint
+    expected_hold = 0.5 if feed_setpoint else 0.0  # never fed: the zero it was enabled with
+    assert board.holding and _sea_torque(board) == expected_hold
+    # the host resumes: heartbeats and setpoints neither clear the latch nor change the hold
     for _ in range(5):
         t += 0.005
         board.receive(_frame("Heartbeat", Counter=3), t)
-        board.receive(_frame("SeaCmd", Torque=0.5), t)
-        board.receive(_frame("SetState", Request="ENABLE"), t)
+        board.receive(_frame("SeaCmd", Torque=0.7), t)
         board.tick(t)
-    assert board.state is BoardState.FAULT and board.outputs()["j2_sea_motor"]["effort"] == 0.0
-    board.receive(_frame("SetState", Request="IDLE"), t)
-    assert board.state is BoardState.READY and board.fault is Fault.NONE
-    board.receive(_frame("SetState", Request="ENABLE"), t)
-    board.receive(_frame("SeaCmd", Torque=0.5), t)
-    assert board.state is BoardState.ENABLED
-    assert board.outputs()["j2_sea_motor"]["effort"] == 0.5
+    assert board.state is BoardState.FAULT and _sea_torque(board) == expected_hold
+    board.receive(_frame("SetState", Request=clear), t)
+    assert board.fault is Fault.NONE and not board.holding
+    if clear == "IDLE":  # the explicit release
+        assert board.state is BoardState.READY and _sea_torque(board) == 0.0
+        board.receive(_frame("SetState", Request="ENABLE"), t)
+        assert board.state is BoardState.ENABLED and _sea_torque(board) == 0.0  # from zero
+    else:  # the re-enable: resumes from the hold
+        assert board.state is BoardState.ENABLED and _sea_torque(board) == expected_hold
+    board.receive(_frame("SeaCmd", Torque=0.7), t)
+    assert _sea_torque(board) == 0.7
+
+
+def test_e_stop_holds_its_release_keeps_the_hold_and_idle_releases_in_any_state():
+    board = _board()
+    _enable(board, 0.1)
+    board.receive(_frame("SeaCmd", Torque=0.4), 0.1)
+    board.receive(_frame("EStop", Active="STOP"), 0.11)
+    board.receive(_frame("SeaCmd", Torque=0.9), 0.12)  # ignored: the hold is what was applied
+    assert board.state is BoardState.ESTOP and _sea_torque(board) == 0.4
+    board.receive(_frame("EStop", Active="RELEASE"), 0.13)
+    assert board.state is BoardState.READY and _sea_torque(board) == 0.4  # still holding
+    board.receive(_frame("SetState", Request="ENABLE"), 0.14)
+    assert board.state is BoardState.ENABLED and _sea_torque(board) == 0.4  # from the hold
+    board.receive(_frame("EStop", Active="STOP"), 0.15)
+    board.receive(_frame("SetState", Request="IDLE"), 0.16)  # disabled during the e-stop
+    assert board.state is BoardState.ESTOP and _sea_torque(board) == 0.0
+    board.receive(_frame("EStop", Active="RELEASE"), 0.17)
+    assert board.state is BoardState.READY and _sea_torque(board) == 0.0
+    assert not board.holding
+    # an e-stop of a board that was never enabled holds nothing
+    idle = _board()
+    idle.receive(_frame("EStop", Active="STOP"), 0.01)
+    assert idle.state is BoardState.ESTOP and _sea_torque(idle) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("fault", "holds"),
+    [(Fault.OVERCURRENT, False), (Fault.ENCODER, False), (Fault.SETPOINT_TIMEOUT, True)],
+)
+def test_a_fault_of_the_board_itself_releases_unless_it_is_a_watchdog_fault(fault, holds):
+    board = _board()
+    _enable(board, 0.1)
+    board.receive(_frame("SeaCmd", Torque=0.4), 0.1)
+    kind, report = board.fail(fault, 0.12)
+    assert (kind, report["Code"], board.state) == ("FaultReport", fault, BoardState.FAULT)
+    assert board.holding is holds and _sea_torque(board) == (0.4 if holds else 0.0)
 
 
 def test_a_board_refuses_enable_without_a_fresh_host_heartbeat_and_during_boot():
@@ -335,18 +475,24 @@ def test_a_board_refuses_enable_without_a_fresh_host_heartbeat_and_during_boot()
     assert board.state is BoardState.READY
 
 
-def test_host_silence_trips_every_board_and_the_host_sees_the_latched_faults(rig):
+def test_host_silence_trips_every_board_into_a_hold_and_the_host_sees_the_latched_faults(rig):
     rig.run(0.3)
+    t0 = rig.plant.t
     rig.run(0.2, host=False)
     assert {b.fault for b in rig.emulator.boards.values()} == {Fault.SETPOINT_TIMEOUT}
-    assert all(np.all(c.module.velocity == 0) for _, c in rig.plant.commands[-10:])
+    assert all(_same(c, HELD) for _, c in rig.plant.commands[-10:])
     rig.run(0.2)
     assert set(rig.states().values()) == {BoardState.FAULT}
     assert all(link.lost for link in rig.backend.boards.values())
     assert all(link.fault_reports == 1 for link in rig.backend.boards.values())
+    assert all(_same(c, HELD) for _, c in rig.plant.commands[-10:])  # the host does not release
     rig.backend.set_enabled(True)
     rig.run(0.2)
-    assert set(rig.states().values()) == {BoardState.ENABLED}
+    assert set(rig.states().values()) == {BoardState.ENABLED}  # ENABLE cleared the latches
+    requests = {v["Request"] for _, v in rig.seen("M1", "SetState", since=t0)}
+    assert requests == {"ENABLE"}  # no IDLE: the latch is cleared without a release
+    assert _plant_velocity(rig, "m1_drive_left") == 2.0
+    assert np.allclose(_torques_since(rig, t0), TORQUES)  # held throughout, never released
 
 
 # --- fault injection --------------------------------------------------------------------------
@@ -413,17 +559,18 @@ def test_forced_bus_off_is_detected_reported_and_recovered_with_backoff(rig):
     assert attempts[0] == pytest.approx(0.1, abs=0.011)
     assert np.all(gaps[1:] >= 1.9 * gaps[:-1] - 0.011)  # back-off doubles while it fails
     assert attempts[-1] >= 0.5  # it was re-opened after the fault was over
-    # the boards lost the host for > 0.1 s: latched SETPOINT_TIMEOUT, zero until re-enabled
+    # the boards lost the host for > 0.1 s: latched SETPOINT_TIMEOUT, holding until re-enabled
     assert set(rig.states().values()) == {BoardState.FAULT}
     assert all(link.lost for link in rig.backend.boards.values())
+    assert _same(rig.plant.commands[-1][1], HELD)
     rig.backend.set_enabled(True)
     rig.run(0.2)
     assert set(rig.states().values()) == {BoardState.ENABLED}
     assert _diag(rig, "bus").level is Level.OK
+    assert np.allclose(_torques_since(rig, t0), TORQUES)
 
 
 def test_spring_estimates_take_the_typed_robot_section():
-    from crawler_hw_bridge.backend import CanBackend
     from crawler_hw_bridge.config import CanConfig
 
     robot = load_robot_file().robot

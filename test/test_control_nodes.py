@@ -644,6 +644,7 @@ def test_module_sync_roll_override_and_e_stop(make):
     assert h.node.core.status.roll_owner == "roll_alignment"
     assert h.node.diagnostics()[0].values["roll_owner"] == "roll_alignment"
     assert same(module_cmds(h)[-1], spy.of("update")[-1].result)
+    before = module_cmds(h)[-1]
     h.publish(Topics.E_STOP, Bool(data=True))
     assert h.spin_until(lambda: spy.of("set_e_stop"))
     assert [c.args for c in spy.of("set_e_stop")] == [(True,)]
@@ -652,8 +653,9 @@ def test_module_sync_roll_override_and_e_stop(make):
     assert h.spin_until(lambda: stamp_to_s(out[-1].header.stamp) == 1.02)
     last = module_cmds(h)[-1]
     assert same(last, spy.of("update")[-1].result)
-    assert np.all(last.velocity == 0.0) and np.all(last.effort == 0.0)
-    assert h.node.diagnostics()[0].level is Level.WARN  # safe state: e-stop latched
+    # the hold: zero speed, the weight feed-forward kept
+    assert np.all(last.velocity == 0.0) and np.array_equal(last.effort, before.effort)
+    assert h.node.diagnostics()[0].level is Level.WARN  # holding: e-stop latched
 
 
 def test_module_sync_malformed_state_and_silence(make):
@@ -792,14 +794,17 @@ def test_sea_tracks_topic_setpoint_trips_and_resets(make):
         assert np.array_equal(call.args[0].position, state.position)
         assert stamp_to_s(msg.header.stamp) == pytest.approx(state.stamp_s)
         assert same(SeaCommand.from_msg(msg), call.result)
-    assert np.any(sea_cmds(h)[-1].effort != 0.0)  # tracking, not the safe zero
+    tracking = sea_cmds(h)[-1]
+    assert np.any(tracking.effort != 0.0)  # tracking
     h.set_time(1.004)
     h.publish(Topics.JOINT_STATES, sea_state(h.t, (0.6, 0.0)))  # 0.6 Nm > 0.5 Nm limit
     assert h.spin_until(lambda: h.node.core.fault is not None)
     assert h.spin_until(lambda: any(d.level == Level.ERROR for d in h.diagnostics()))
     assert h.spin_until(lambda: len(out) == 5)
     assert same(sea_cmds(h)[-1], spy.of("update")[-1].result)
-    assert np.all(sea_cmds(h)[-1].effort == 0.0)
+    limit = h.node.core.config.limits.torque_limit_nm
+    held = np.clip(tracking.effort, -limit, limit)
+    assert np.array_equal(sea_cmds(h)[-1].effort, held)  # holding within the limit, not releasing
     assert not h.call("sea_torque_controller/reset_fault").success  # still over the limit
     h.set_time(1.005)
     h.publish(Topics.JOINT_STATES, sea_state(h.t))
@@ -809,7 +814,7 @@ def test_sea_tracks_topic_setpoint_trips_and_resets(make):
     assert [c.result[0] for c in spy.of("reset_fault")] == [False, True]
 
 
-def test_sea_rejects_malformed_setpoint_and_goes_safe_on_silence(make):
+def test_sea_rejects_malformed_setpoint_and_holds_on_silence(make):
     h = make(SeaTorqueControllerNode)
     spy = h.spy()
     h.listen(Topics.SEA_COMMANDS)
@@ -832,7 +837,7 @@ def test_sea_rejects_malformed_setpoint_and_goes_safe_on_silence(make):
     (silent,) = [c for c in spy.of("tick") if c.result is not None]
     assert silent.args == (pytest.approx(1.2),)
     assert same(sea_cmds(h)[-1], silent.result)
-    assert np.all(sea_cmds(h)[-1].effort == 0.0)
+    assert np.array_equal(sea_cmds(h)[-1].effort, SeaCommand.from_msg(out[0]).effort)  # held
     assert "silent" in h.node.core.status.safe
 
 

@@ -246,15 +246,29 @@ def trip_state(torque_nm=0.0, deflection=None, stamp=1.0):
         ({"torque_limit_nm": 0.5, "deflection_limit_rad": 0.9}, -0.6, "j2: |τ| = 0.600 Nm"),
     ],
 )
-def test_limits_trip_latched_fault(limits, torque, message):
+def test_limits_trip_latched_fault_that_holds_the_last_torque(limits, torque, message):
     ctrl = SeaTorqueController(config(**limits))
     ctrl.set_setpoint(SeaSetpoint(effort=np.array([0.2, 0.2])))
-    ctrl.update(trip_state(0.0, stamp=1.0), 1.0)
-    out = ctrl.update(trip_state(torque, stamp=1.001), 1.001)
-    assert np.all(out.effort == 0.0)
+    for i in range(10):
+        before = ctrl.update(trip_state(0.0, stamp=1.0 + i * DT), 1.0 + i * DT)
+    assert np.all(before.effort > 0.0)
+    held = np.minimum(before.effort, limits["torque_limit_nm"])  # within the limit
+    out = ctrl.update(trip_state(torque, stamp=1.1), 1.1)
+    assert np.array_equal(out.effort, held)  # holding: the SEAs keep clamping
     assert message in ctrl.fault
-    out = ctrl.update(trip_state(0.0, stamp=1.002), 1.002)  # back inside: still latched
-    assert np.all(out.effort == 0.0) and ctrl.status.safe == "fault latched"
+    out = ctrl.update(trip_state(0.0, stamp=1.2), 1.2)  # back inside: still latched
+    assert np.array_equal(out.effort, held) and ctrl.status.safe == "fault latched"
+
+
+def test_the_hold_stays_within_the_torque_limit():
+    ctrl = SeaTorqueController(config(torque_limit_nm=0.5, max_motor_torque_nm=0.9))
+    ctrl.set_setpoint(SeaSetpoint(effort=np.array([0.45, 0.45])))
+    out = None
+    for i in range(1000):  # the joint never follows: the output winds up past the limit
+        out = ctrl.update(trip_state(0.0, stamp=1.0 + i * DT), 1.0 + i * DT)
+    assert out.effort[0] > 0.5
+    held = ctrl.update(trip_state(0.6, stamp=2.0), 2.0)  # trips the torque limit
+    assert ctrl.fault is not None and held.effort[0] == 0.5
 
 
 def test_reset_fault_refused_outside_limits_then_resumes():
@@ -273,20 +287,20 @@ def test_reset_fault_refused_outside_limits_then_resumes():
 
 
 @pytest.mark.parametrize("age", [0.051, 0.5])
-def test_stale_sample_gives_zero(age):
+def test_stale_sample_holds_the_last_torque(age):
     ctrl, plant = SeaTorqueController(config(state_timeout_s=0.05)), SeaPlant()
-    settle(ctrl, plant, [0.2, 0.2], 0.2)
+    _, outputs = settle(ctrl, plant, [0.2, 0.2], 0.2)
     out = ctrl.update(plant.state(), plant.t + age)
-    assert np.all(out.effort == 0.0)
+    assert np.array_equal(out.effort, outputs[-1]) and np.all(out.effort > 0.1)
     assert "stale" in ctrl.status.safe
 
 
-def test_silence_zero_once_then_bumpless_resume():
+def test_silence_holds_once_then_bumpless_resume():
     ctrl, plant = SeaTorqueController(config(state_timeout_s=0.05)), SeaPlant()
-    settle(ctrl, plant, [0.2, 0.2], 0.5)
+    _, held = settle(ctrl, plant, [0.2, 0.2], 0.5)
     assert ctrl.tick(plant.t + 0.02) is None
     out = ctrl.tick(plant.t + 0.06)
-    assert np.all(out.effort == 0.0) and ctrl.status.safe == "joint_states silent"
+    assert np.array_equal(out.effort, held[-1]) and ctrl.status.safe == "joint_states silent"
     assert ctrl.tick(plant.t + 0.1) is None
     plant.t += 0.2
     trace, outputs = settle(ctrl, plant, [0.2, 0.2], 0.5)
@@ -297,12 +311,13 @@ def test_silence_zero_once_then_bumpless_resume():
     )
 
 
-def test_e_stop_zero_then_resume():
+def test_e_stop_holds_then_resumes():
     ctrl, plant = SeaTorqueController(config()), SeaPlant()
-    settle(ctrl, plant, [0.2, 0.2], 0.3)
+    _, before = settle(ctrl, plant, [0.2, 0.2], 0.3)
     ctrl.set_e_stop(True)
-    _, outputs = settle(ctrl, plant, [0.2, 0.2], 0.1)
-    assert np.all(outputs == 0.0) and ctrl.status.safe == "e-stop latched"
+    trace, outputs = settle(ctrl, plant, [0.2, 0.2], 0.1)
+    assert np.all(outputs == before[-1]) and ctrl.status.safe == "e-stop latched"
+    assert trace[-1, 0] == pytest.approx(0.2, abs=0.01)  # the spring stays wound: clamping
     ctrl.set_e_stop(False)
     trace, _ = settle(ctrl, plant, [0.2, 0.2], 0.5)
     assert trace[-1, 0] == pytest.approx(0.2, abs=0.004)

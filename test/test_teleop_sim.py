@@ -119,19 +119,19 @@ def test_joystick_silence_stops_the_robot():
 
 
 @pytest.mark.ros
-def test_e_stop_through_the_contract_stops_the_robot_and_reaches_the_can_bus(tmp_path):
-    """Horizontal pipe (the safe state, SEA torque 0, drops the robot in a vertical one), over
-    the emulated CAN boards: the e-stop button latches teleop's e_stop, the bridge actuates the
-    safe state and the CAN backend broadcasts the e-stop frame."""
-    press = 1.0
+def test_e_stop_through_the_contract_holds_the_robot_and_reaches_the_can_bus(tmp_path):
+    """Glossy vertical pipe, over the emulated CAN boards: the e-stop button latches teleop's
+    e_stop, the bridge holds (drives at zero speed, the SEAs keep clamping), the CAN backend
+    broadcasts the e-stop frame and the boards hold too: the robot stays where it stopped."""
+    press, duration = 1.0, 3.0
     log, bag = tmp_path / "bus.asc", tmp_path / "bag"
     r, t, x = run(
         script(
             {"t_s": 0.0, **DRIVE},
             {"t_s": press, "buttons": ["deadman", "turbo", "e_stop"], "axes": {"crawl": 1.0}},
         ),
-        2.0,
-        scenario="horizontal",
+        duration,
+        scenario="vertical_glossy",
         backend="can-emulated",
         can_log=log,
         log_dir=bag,
@@ -139,15 +139,12 @@ def test_e_stop_through_the_contract_stops_the_robot_and_reaches_the_can_bus(tmp
     )
     assert speed(t, x, 0.4, press) == pytest.approx(0.1, abs=0.015)
     assert any("e-stop latched" in f for f in r["faults"]), r["faults"]
-    # The drives stop and the SEA motors go torque-free at once. (About 0.3 s later the chain,
-    # no longer braced by the SEAs, collapses in the pipe and drags the chains: the physics of
-    # the safe state, see docs/bringup.md.)
     stamp, drive_radps, sea_nm = _joint_states(bag)
-    window = (stamp >= press + 0.05) & (stamp <= press + 0.25)
     assert np.abs(drive_radps[stamp < press - 0.1][-10:] - 4.0).max() < 0.2  # 0.1 m/s before
-    assert np.abs(drive_radps[window]).max() < 0.5
-    assert np.abs(sea_nm[stamp >= press + 0.02]).max() == 0.0
-    assert np.ptp(x[(t >= press + 0.05) & (t <= press + 0.25)]) < 3e-3
+    assert np.abs(drive_radps[stamp >= press + 0.2]).max() < 0.2  # stopped ...
+    assert sea_nm[stamp >= press + 0.02].min() > 0.1  # ... and still clamped by the SEAs
+    assert np.ptp(x[t >= press + 0.2]) < 1e-3  # held: no slide for the rest of the run
+    assert not r["fell"]
 
     frames = list(replay(log))
     start = frames[0].message.timestamp

@@ -50,14 +50,14 @@ class BridgeDiagnostics:
         watchdog = Diagnostic(
             prefix + "watchdog",
             Level.WARN if timed_out else Level.OK,
-            f"no commands on {timed_out}: actuators zeroed" if timed_out else "commands fresh",
+            f"no commands on {timed_out}: holding" if timed_out else "commands fresh",
             values | {"command_timeout_s": str(gate.timeout_s)},
         )
 
         if gate.e_stop:
-            safety = (Level.ERROR, "e-stop latched: safe state")
+            safety = (Level.ERROR, "e-stop latched: holding")
         elif not gate.enabled:
-            safety = (Level.WARN, "disarmed: safe state")
+            safety = (Level.WARN, "disarmed: released")
         else:
             safety = (Level.OK, "armed")
         safety_status = Diagnostic(prefix + "safety", *safety)

@@ -2,8 +2,8 @@
 
 - :class:`CommandGate` holds the newest command of each stream and turns it into the
   :class:`RobotCommand` the backend gets: a stream silent for longer than ``timeout_s`` of
-  backend time is zeroed (the watchdog), and everything is zero while the e-stop is latched or
-  the actuators are disarmed.
+  backend time holds (the watchdog: no motion, the clamping kept), everything holds while the
+  e-stop is latched, and only disarming releases (zero).
 - :class:`Lockstep` decides whether the controllers have answered the last published state, with
   a wall-clock fallback so that a dead controller can never deadlock the simulation.
 - :class:`Pacer` holds backend time to a real-time factor of wall time (0 = as fast as possible).
@@ -28,9 +28,9 @@ STAMP_TOLERANCE_S = 1e-6
 
 
 class StreamStatus(StrEnum):
-    IDLE = "idle"  # never commanded since start (or since an e-stop cleared the holds)
+    IDLE = "idle"  # never commanded since start (or since a disarm released the actuators)
     ACTIVE = "active"
-    TIMED_OUT = "timed out"
+    TIMED_OUT = "timed out"  # holding its last command (also after an e-stop was cleared)
 
 
 @dataclass
@@ -44,12 +44,15 @@ class _Held:
 class CommandGate:
     """Newest command per stream, the command watchdog, e-stop and arming.
 
-    ``timeout_s`` (backend time, s) must be > 0. A stream not commanded since start (or since
-    the e-stop was cleared) actuates its part of ``idle`` — what the backend does before any
-    command, e.g. the sim's SEAs holding their start preload; default zero. A stream whose
-    commands stopped, and everything while the e-stop is latched or the actuators are disarmed,
-    is zero (the safe state). Events (watchdog trips, resumptions, e-stop and arming changes)
-    are queued as one-line texts for the node to log; see :meth:`drain_events`.
+    ``timeout_s`` (backend time, s) must be > 0. A stream not commanded since start (or since a
+    disarm) actuates its part of ``idle`` — what the backend does before any command, e.g. the
+    sim's SEAs holding their start preload; default zero. The safe state holds the robot: a
+    stream whose commands stopped, and every stream while the e-stop is latched, actuates the
+    hold of its last command (`ModuleCommand.hold`: drives and roll at zero speed with their
+    feed-forward, the SEAs keeping their clamping torque; ``idle`` where nothing was commanded
+    yet). After the e-stop is cleared the holds stay until fresh commands arrive. Only disarming
+    releases (zero). Events (watchdog trips, resumptions, e-stop and arming changes) are queued
+    as one-line texts for the node to log; see :meth:`drain_events`.
     """
 
     def __init__(self, timeout_s: float, idle: RobotCommand | None = None) -> None:
@@ -73,42 +76,52 @@ class CommandGate:
         self._timeout_s = float(value)
 
     def accept(self, command: ModuleCommand | SeaCommand, now_s: float) -> None:
-        """Hold ``command`` (a validated contract dataclass) received at backend time ``now_s``."""
+        """Hold ``command`` (a validated contract dataclass) received at backend time ``now_s``.
+
+        While the e-stop is latched a command only shows that its stream is alive: the hold
+        keeps what was actuated when it latched (a controller's own output then, e.g. zero SEA
+        torque, must not unclamp the robot).
+        """
         stream = next(name for name, cls in _STREAM_TYPES.items() if isinstance(command, cls))
         held = self._held[stream]
-        held.command, held.received_s = command, now_s
+        held.received_s = now_s
+        if not self.e_stop:
+            held.command = command
 
     def set_e_stop(self, active: bool) -> bool:
         """Latch (True) or clear (False) the e-stop; returns True when the state changed.
 
-        Clearing drops the held commands: only commands sent after the clear move the robot.
+        Clearing keeps the robot held: only commands sent after the clear move it.
         """
         if active == self.e_stop:
             return False
         self.e_stop = active
         if active:
-            self._events.append("e-stop latched: actuators in the safe state")
+            self._events.append("e-stop latched: holding (zero speed, clamping kept)")
         else:
-            self._drop_holds()
-            self._events.append("e-stop cleared: waiting for fresh commands")
+            for held in self._held.values():
+                held.received_s = -math.inf
+            self._events.append("e-stop cleared: holding until fresh commands arrive")
         return True
 
     def set_enabled(self, enabled: bool) -> bool:
-        """Arm (True) or disarm (False) the actuators; returns True when the state changed."""
+        """Arm (True) or disarm (False) the actuators; returns True when the state changed.
+
+        Disarming is the one explicit release: every actuator gets zero (the robot is no longer
+        clamped) and the held commands are dropped.
+        """
         if enabled == self.enabled:
             return False
         self.enabled = enabled
         if not enabled:
-            self._drop_holds()
-        self._events.append("actuators armed" if enabled else "actuators disarmed")
+            for held in self._held.values():
+                held.command, held.received_s, held.status = None, -math.inf, StreamStatus.IDLE
+        self._events.append("actuators armed" if enabled else "actuators disarmed: released")
         return True
 
-    def _drop_holds(self) -> None:
-        for held in self._held.values():
-            held.command, held.received_s, held.status = None, -math.inf, StreamStatus.IDLE
-
     def command(self, now_s: float) -> RobotCommand:
-        """The command to actuate at backend time ``now_s`` (zero where not allowed)."""
+        """The command to actuate at backend time ``now_s`` (the hold where motion is not
+        allowed, zero when disarmed)."""
         parts = {}
         for stream, held in self._held.items():
             if held.command is not None:
@@ -119,17 +132,18 @@ class CommandGate:
                         held.timeouts += 1
                         self._events.append(
                             f"{stream}: no command for {now_s - held.received_s:.3f} s "
-                            f"(> {self._timeout_s} s): actuators zeroed"
+                            f"(> {self._timeout_s} s): holding"
                         )
                     elif held.status is StreamStatus.TIMED_OUT:
                         self._events.append(f"{stream}: commands resumed")
                     held.status = status
-            if self.e_stop or not self.enabled or held.status is StreamStatus.TIMED_OUT:
+            last = self._idle[stream] if held.command is None else held.command
+            if not self.enabled:
                 parts[stream] = self._zero[stream]
-            elif held.status is StreamStatus.IDLE:
-                parts[stream] = self._idle[stream]
+            elif self.e_stop or held.status is StreamStatus.TIMED_OUT:
+                parts[stream] = last.hold()
             else:
-                parts[stream] = held.command
+                parts[stream] = last
         return RobotCommand(module=parts[Topics.MODULE_COMMANDS], sea=parts[Topics.SEA_COMMANDS])
 
     def status(self, stream: str) -> StreamStatus:

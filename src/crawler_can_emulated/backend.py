@@ -58,7 +58,8 @@ class EmulatedCanBackend(Backend):
         self.plant = plant
         self.bench_time_s = float(bench_time_s)
         self._offset_s = 0.0
-        channel = f"omnicrawler-emulated-{uuid.uuid4().hex[:12]}"
+        # not ending in digits: python-can's BLF writer takes a trailing number for the channel
+        channel = f"omnicrawler-{uuid.uuid4().hex[:12]}-emulated"
         cfg = replace(config or CanConfig.from_params({}), interface="virtual", channel=channel)
         node_ids = dict(zip(BOARDS, cfg.node_ids, strict=True))
         board_codec = Codec.from_file(None, node_ids)
@@ -103,7 +104,8 @@ class EmulatedCanBackend(Backend):
             )
 
     def stop(self) -> None:
-        """The host sends its e-stop, the boards act on it, then everything is released."""
+        """The host sends its e-stop, the boards act on it (they hold), then the bus and the
+        plant are shut down."""
         self.can.stop()
         try:
             self.emulator.receive_pending()

@@ -174,7 +174,7 @@ MODULE_SYNC_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec(
         "state_timeout_s",
         0.1,
-        "joint_states older than this (or silent this long) → safe zero command, s",
+        "joint_states older than this (or silent this long) → hold (zero speed), s",
         0.001,
         5.0,
         read_only=True,
@@ -393,7 +393,7 @@ class ModuleSyncConfig:
 
 @dataclass(frozen=True)
 class SyncStatus:
-    """For diagnostics: why the output is the safe zero (None = running), which modules grip,
+    """For diagnostics: why the output is the hold (None = running), which modules grip,
     who owns the roll channel, and the drive/roll progress spreads (rad)."""
 
     safe_reason: str | None
@@ -445,7 +445,7 @@ class ModuleSync:
         self._override, self._override_time = roll_rate_radps, now_s
 
     def set_e_stop(self, latched: bool) -> None:
-        """While latched the output is the safe zero command."""
+        """While latched the output is the hold (zero speed, feed-forward kept)."""
         self._e_stop = latched
 
     @property
@@ -473,9 +473,9 @@ class ModuleSync:
         """One control step on a joint-state sample; ``now_s`` is the node clock (s)."""
         c = self.config
         if self._e_stop:
-            return self._safe("e-stop latched")
+            return self.hold("e-stop latched")
         if now_s - state.stamp_s > c.state_timeout_s:
-            return self._safe(f"joint_states stale ({now_s - state.stamp_s:.3f} s old)")
+            return self.hold(f"joint_states stale ({now_s - state.stamp_s:.3f} s old)")
         if self._last_stamp is not None and state.stamp_s <= self._last_stamp:
             return self._last_out  # repeated sample: nothing new to act on
         pos, vel, eff = state.position, state.velocity, state.effort
@@ -544,17 +544,18 @@ class ModuleSync:
         return self._last_out
 
     def tick(self, now_s: float) -> ModuleCommand | None:
-        """Watchdog: the safe zero command once when joint_states went silent, else None."""
+        """Watchdog: the hold once when joint_states went silent, else None."""
         last = self._last_stamp
         if (
             self._safe_reason is None
             and last is not None
             and now_s - last > self.config.state_timeout_s
         ):
-            return self._safe("joint_states silent")
+            return self.hold("joint_states silent")
         return None
 
-    def _safe(self, reason: str) -> ModuleCommand:
+    def hold(self, reason: str) -> ModuleCommand:
+        """The safe state: drives and roll at zero speed, the drives' weight feed-forward kept."""
         self._safe_reason = reason
-        self._last_out = ModuleCommand.zero()
+        self._last_out = self._last_out.hold()
         return self._last_out

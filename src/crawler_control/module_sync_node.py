@@ -2,8 +2,9 @@
 ``module_commands``.
 
 Thin shell around :class:`crawler_control.module_sync.ModuleSync`. One command is published
-per joint-state sample (so a lockstep bridge always gets its answer), the safe zero command
-included; a watchdog on the node clock publishes the zero once when joint states go silent.
+per joint-state sample (so a lockstep bridge always gets its answer), the hold included
+(zero speed, the drives' weight feed-forward kept); a watchdog on the node clock publishes the
+hold once when joint states go silent.
 Robot geometry (sprocket radius, module diameter, weight) and the speed limits (the drive and
 roll motors' no-load speeds) come from ``config/robot.yaml``; the parameters are
 :data:`crawler_control.module_sync.MODULE_SYNC_SPECS`.
@@ -41,7 +42,7 @@ class ModuleSyncNode(ControllerNode):
         self.start_watchdog(
             self.config.state_timeout_s / 2.0,
             self._publish,
-            "joint_states silent: safe zero command",
+            "joint_states silent: holding",
         )
 
     def parameter_specs(self) -> Sequence[ParamSpec]:
@@ -64,7 +65,7 @@ class ModuleSyncNode(ControllerNode):
             "commands_sent": self.commands_sent,
         }
         if st.safe_reason is not None:
-            level, text = Level.WARN, f"safe state: {st.safe_reason}"
+            level, text = Level.WARN, f"holding: {st.safe_reason}"
         elif not all(st.traction):
             lost = [f"m{i + 1}" for i, a in enumerate(st.traction) if not a]
             level, text = Level.WARN, f"traction lost on {', '.join(lost)}: others carry the load"
@@ -73,8 +74,8 @@ class ModuleSyncNode(ControllerNode):
         return [self.status("sync", level, text, **values)]
 
     def publish_safe_state(self) -> None:
-        """The safe zero command."""
-        self._publish(ModuleCommand.zero())
+        """The hold: zero speed, the weight feed-forward kept (the bridge keeps it)."""
+        self._publish(self.core.hold("node shut down"))
 
     # -- callbacks ----------------------------------------------------------------------------
     def _on_state(self, msg: Any) -> None:
@@ -83,7 +84,7 @@ class ModuleSyncNode(ControllerNode):
             return
         out = self.core.update(state, self.now_s())
         if self.core.status.safe_reason is not None:
-            self.warn(f"safe state: {self.core.status.safe_reason}")
+            self.warn(f"holding: {self.core.status.safe_reason}")
         self._publish(out, state.stamp_s)
 
     def _on_cmd(self, msg: Any) -> None:

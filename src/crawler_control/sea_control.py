@@ -18,10 +18,12 @@ to ±i_limit_nm and frozen while the output saturates in the error's direction (
 the output is limited to ±max_motor_torque_nm and its slew to max_output_rate_nm_per_s.
 
 Safety (:class:`SeaTorqueController`): |τ| > torque_limit_nm or |θ_m − θ_j − offset| >
-deflection_limit_rad trips a latched fault (output 0) until :meth:`reset_fault` with the joint
-back inside the limits; a latched e-stop, a joint-state sample older than state_timeout_s, or
-none for that long, give the safe zero output (not latched: control resumes bumplessly, the
-reference restarting from the measured torque).
+deflection_limit_rad trips a latched fault until :meth:`reset_fault` with the joint back inside
+the limits; the fault, a latched e-stop, a joint-state sample older than state_timeout_s, or
+none for that long, give the hold: the last torque command, within ±torque_limit_nm — the
+SEAs keep clamping, since zero torque would unwind the springs and drop a climbing robot (the
+e-stop and stale states are not latched: control resumes bumplessly, the reference restarting
+from the measured torque).
 
 The setpoint scheduler (:func:`scheduled_setpoints`) takes τ2, τ3 from the statics optimiser
 for the pipe at hand (diameter, μ, incline, roll, margin).
@@ -105,7 +107,7 @@ def sea_specs(robot: RobotParams) -> tuple[ParamSpec, ...]:
         ParamSpec(
             "state_timeout_s",
             0.05,
-            "joint_states older than this (or silent this long) → torque 0, s",
+            "joint_states older than this (or silent this long) → hold the last torque, s",
             0.001,
             5.0,
             read_only=True,
@@ -290,7 +292,8 @@ class SeaTorqueController:
         return self._setpoint.copy()
 
     def set_e_stop(self, latched: bool) -> None:
-        """While latched the output is zero; afterwards control resumes bumplessly."""
+        """While latched the output holds the last torque command; afterwards control resumes
+        bumplessly."""
         self._e_stop = latched
 
     @property
@@ -332,12 +335,12 @@ class SeaTorqueController:
             if over:
                 self._fault = "; ".join(over)
         if self._fault is not None:
-            return self._zero("fault latched")
+            return self.hold("fault latched")
         if self._e_stop:
-            return self._zero("e-stop latched")
+            return self.hold("e-stop latched")
         age = now_s - state.stamp_s
         if age > lim.state_timeout_s:
-            return self._zero(f"joint_states stale ({age:.3f} s old)")
+            return self.hold(f"joint_states stale ({age:.3f} s old)")
         if self._last_stamp is not None and state.stamp_s <= self._last_stamp:
             return self._last_out  # repeated sample
         resume = self._safe is not None or (
@@ -357,14 +360,14 @@ class SeaTorqueController:
         return self._last_out
 
     def tick(self, now_s: float) -> SeaCommand | None:
-        """Watchdog: the safe zero command once when joint_states went silent, else None."""
+        """Watchdog: the hold once when joint_states went silent, else None."""
         last = self._last_stamp
         if (
             self._safe is None
             and last is not None
             and now_s - last > self.config.limits.state_timeout_s
         ):
-            return self._zero("joint_states silent")
+            return self.hold("joint_states silent")
         return None
 
     def reset_fault(self) -> tuple[bool, str]:
@@ -384,9 +387,12 @@ class SeaTorqueController:
         """The latched fault, or None."""
         return self._fault
 
-    def _zero(self, reason: str) -> SeaCommand:
+    def hold(self, reason: str) -> SeaCommand:
+        """The safe state: keep clamping with the last torque command, within the torque
+        limit (zero SEA torque would unwind the springs and drop a climbing robot)."""
         self._safe = reason
-        self._last_out = SeaCommand.zero()
+        lim = self.config.limits.torque_limit_nm
+        self._last_out = SeaCommand(effort=np.clip(self._last_out.effort, -lim, lim))
         return self._last_out
 
 

@@ -4,8 +4,9 @@ Thin shell around :class:`crawler_control.sea_control.SeaTorqueController`. Setp
 the latched ``sea_setpoints`` topic (``setpoint_source: topic``) or from the statics optimiser
 for the pipe given by the ``schedule.*`` parameters (``setpoint_source: schedule``; the node
 then publishes the scheduled setpoints on ``sea_setpoints`` itself, so they are logged). One
-command is published per joint-state sample; a watchdog publishes the zero once when joint
-states go silent. A tripped limit latches a fault (torque 0, ``/diagnostics`` ERROR) until the
+command is published per joint-state sample; a watchdog publishes the hold (the last torque
+command: the SEAs keep clamping) once when joint states go silent. A tripped limit latches a
+fault (holding, ``/diagnostics`` ERROR) until the
 ``~/reset_fault`` service (std_srvs/Trigger) clears it. The parameters are
 :func:`crawler_control.sea_control.sea_specs`; their hardware defaults (k_s, motor limits,
 spring travel, joint torque limit) come from ``config/robot.yaml``.
@@ -53,7 +54,7 @@ class SeaTorqueControllerNode(ControllerNode):
         self.start_watchdog(
             sea_config.limits.state_timeout_s / 2.0,
             self._publish,
-            "joint_states silent: SEA torque 0",
+            "joint_states silent: holding the SEA torque",
         )
         self._use_schedule(scheduled)
 
@@ -91,16 +92,16 @@ class SeaTorqueControllerNode(ControllerNode):
             "malformed": self.malformed_count,
         }
         if st.fault is not None:
-            level, text = Level.ERROR, f"fault latched (torque 0): {st.fault}"
+            level, text = Level.ERROR, f"fault latched (holding): {st.fault}"
         elif st.safe is not None:
-            level, text = Level.WARN, f"safe state (torque 0): {st.safe}"
+            level, text = Level.WARN, f"holding: {st.safe}"
         else:
             level, text = Level.OK, "tracking"
         return [self.status("torque control", level, text, **values)]
 
     def publish_safe_state(self) -> None:
-        """Zero SEA torque."""
-        self._publish(SeaCommand.zero())
+        """The hold: the last torque command (the bridge keeps it; the SEAs keep clamping)."""
+        self._publish(self.core.hold("node shut down"))
 
     # -- callbacks ----------------------------------------------------------------------------
     def _use_schedule(self, scheduled: SeaSetpoint | None) -> None:
@@ -116,7 +117,7 @@ class SeaTorqueControllerNode(ControllerNode):
         out = self.core.update(state, self.now_s())
         fault = self.core.fault
         if fault is not None and fault != self._reported_fault:
-            self.get_logger().error(f"SEA fault latched, torque 0: {fault}")
+            self.get_logger().error(f"SEA fault latched, holding the last torque: {fault}")
             self.publish_diagnostics()
         self._reported_fault = fault
         self._publish(out, state.stamp_s)

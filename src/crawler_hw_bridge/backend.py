@@ -2,19 +2,25 @@
 
 Each :meth:`advance` services the bus: bus-fault supervision and re-open, receive and decode,
 board supervision, then the host's cyclic frames that are due (host heartbeat, drive/roll/SEA
-setpoints at their DBC cycle times, the e-stop frame while latched). Safety rules:
+setpoints at their DBC cycle times, the e-stop frame while latched). The safe state holds the
+robot (the boards hold through e-stop, watchdogs and bus faults, docs/can_protocol.md); only an
+explicit disable releases. Safety rules:
 
-- Host heartbeat always; command frames always (zeros when a board may not move), so the boards'
-  setpoint watchdogs are fed only while the host is alive.
+- Host heartbeat always; command frames always, so the boards' setpoint watchdogs are fed only
+  while the host is alive. A board that may not move gets the *hold* of the command
+  (`RobotCommand.hold`: zero speed, feed-forward and SEA torques kept), zeros only after an
+  explicit :meth:`set_enabled` (False).
 - No board is enabled before every board has reported READY (fresh heartbeat, watchdog
   configuration acknowledged); ``auto_enable`` then enables them, else :meth:`set_enabled`.
-- A board silent for more than ``rx_timeout_s`` is stale: its actuators are commanded to zero,
-  ``/diagnostics`` reports it STALE, and its joints keep their last values.
+- A board silent for more than ``rx_timeout_s`` is stale: it is sent the hold, ``/diagnostics``
+  reports it STALE, and its joints keep their last values.
 - A board that leaves ENABLED without being asked (fault, watchdog, reboot, stale) is *lost*:
-  zero commands until an explicit :meth:`set_enabled` (True), which also clears latched faults.
-  The other boards continue.
+  the hold until an explicit :meth:`set_enabled` (True), whose ENABLE also clears a latched
+  fault (the board resumes from its hold). The other boards continue.
 - :meth:`set_e_stop` sends the broadcast e-stop frame at once and every 100 ms while latched;
-  :meth:`stop` sends it too (the node's shutdown, also on SIGINT, calls :meth:`stop`).
+  :meth:`stop` sends it too (the node's shutdown, also on SIGINT, calls :meth:`stop`): the
+  boards hold.
+- :meth:`set_enabled` (False) is the release: zero setpoints and SetState(IDLE) to every board.
 - Commands outside the DBC ranges are clamped and reported; unknown ids, wrong DLCs and
   out-of-range payloads are counted and ignored; bus-off is recovered by re-opening with back-off.
 """
@@ -33,6 +39,7 @@ import numpy as np
 
 from crawler_hw_bridge.bus import BusHealth, CanBus, bus_opener
 from crawler_hw_bridge.codec import (
+    HOLDING_FAULTS,
     HOST,
     BoardState,
     Codec,
@@ -89,10 +96,18 @@ class BoardLink:
     fault_reports: int = 0
     last_fault_report: str = ""
     rx_errors_reported: int = 0
+    release_pending: bool = False  # owes it a SetState(IDLE) after an explicit disable
 
     @property
     def ready(self) -> bool:
-        return not self.stale and self.state in _READY and self.config_acked == set(ConfigKey)
+        """Fresh, configured and enable-able: READY, ENABLED, or FAULT once re-enabled (not
+        lost: SetState(ENABLE) clears its latch)."""
+        re_enabled = self.state is BoardState.FAULT and not self.lost
+        return (
+            not self.stale
+            and (self.state in _READY or re_enabled)
+            and self.config_acked == set(ConfigKey)
+        )
 
 
 class CanBackend(Backend):
@@ -172,6 +187,7 @@ class CanBackend(Backend):
         self._release_until_s = -math.inf
         self.e_stop_latched = False
         self.enable_requested = cfg.auto_enable
+        self.released = False  # explicitly disabled: zeros and IDLE instead of the hold
         self.armed = False
         self._hb_counter = 0
         self.clamps: dict[tuple[str, str], int] = {}
@@ -303,14 +319,17 @@ class CanBackend(Backend):
 
     def set_enabled(self, enabled: bool) -> None:
         """Request (True) or withdraw (False) enabling. True also clears every lost board's latch
-        and sends IDLE to boards in FAULT (the firmware latch); boards are enabled once all are
-        ready."""
+        (boards in FAULT get ENABLE, which clears the firmware latch and resumes from the hold);
+        boards are enabled once all are ready. False is the explicit release: every board gets
+        SetState(IDLE) (also dropping a hold in ESTOP) and zero setpoints."""
         self.enable_requested = enabled
-        if enabled:
-            for board in self.boards.values():
+        self.released = not enabled
+        for board in self.boards.values():
+            board.next_request_s = -math.inf
+            if enabled:
                 board.lost, board.lost_reason = False, ""
-                board.next_request_s = -math.inf
-        else:
+            board.release_pending = not enabled
+        if not enabled:
             self.armed = False
 
     def wait_ready(
@@ -342,7 +361,8 @@ class CanBackend(Backend):
         return [b.name for b in self.boards.values() if b.stale]
 
     def board_active(self, board: str) -> bool:
-        """True if ``board``'s actuators get the commanded values (else zeros)."""
+        """True if ``board``'s actuators get the commanded values (else the hold, or zeros once
+        explicitly disabled)."""
         link = self.boards[board]
         return (
             self.armed
@@ -424,7 +444,7 @@ class CanBackend(Backend):
     def _lose(self, link: BoardLink, reason: str) -> None:
         if not link.lost:
             link.lost, link.lost_reason = True, reason
-            _LOG.error("board %s lost (%s): actuators zero until re-enabled", link.name, reason)
+            _LOG.error("board %s lost (%s): sent the hold until re-enabled", link.name, reason)
 
     def _config_value(self, key: ConfigKey) -> float:
         if key is ConfigKey.HEARTBEAT_TIMEOUT:
@@ -439,7 +459,7 @@ class CanBackend(Backend):
             if stale and not link.stale:
                 link.stale_events += 1
                 _LOG.error(
-                    "board %s stale: no frame for %.3f s (> %.3f s); actuators zeroed",
+                    "board %s stale: no frame for %.3f s (> %.3f s); sent the hold",
                     link.name,
                     now - link.last_rx_s,
                     self.config.rx_timeout_s,
@@ -498,15 +518,19 @@ class CanBackend(Backend):
             self._request(link, now)
 
     def _setpoints(self, board: str, kind: str) -> dict[str, float]:
-        active = self.board_active(board)
+        """The command for an active board; else its hold, or zero once explicitly disabled."""
+        if self.board_active(board):
+            command = self._command
+        elif self.released:
+            command = RobotCommand.zero()
+        else:
+            command = self._command.hold()
         values = {}
         for signal, joint, attr in self._commands[board][kind]:
-            if not active:
-                values[signal] = 0.0
-            elif joint in self._sea_index:
-                values[signal] = float(self._command.sea.effort[self._sea_index[joint]])
+            if joint in self._sea_index:
+                values[signal] = float(command.sea.effort[self._sea_index[joint]])
             else:
-                values[signal] = float(getattr(self._command.module, attr)[self._cmd_index[joint]])
+                values[signal] = float(getattr(command.module, attr)[self._cmd_index[joint]])
         return values
 
     def _request(self, link: BoardLink, now: float) -> None:
@@ -520,14 +544,14 @@ class CanBackend(Backend):
                 self._send(link.name, "ConfigSet", {"Key": key, "Value": self._config_value(key)})
             link.next_request_s = now + period
             return
+        enabling = self.armed and not self.e_stop_latched and not link.lost
         request = None
-        if self.armed and not self.e_stop_latched and not link.lost:
-            if link.state is BoardState.READY:
-                request = Request.ENABLE
-        elif link.state is BoardState.ENABLED:
-            request = Request.IDLE
-        if link.state is BoardState.FAULT and not link.lost:
-            request = Request.IDLE  # after the explicit re-enable: clear the firmware latch
+        if self.released:  # the explicit release, repeated until ENABLED/FAULT boards leave
+            if link.release_pending or link.state in (BoardState.ENABLED, BoardState.FAULT):
+                request = Request.IDLE
+                link.release_pending = False
+        elif enabling and link.state in (BoardState.READY, BoardState.FAULT):
+            request = Request.ENABLE  # FAULT (after a re-enable): clears the latch, from the hold
         if request is not None:
             self._send(link.name, "SetState", {"Request": request})
             link.next_request_s = now + period
@@ -584,9 +608,11 @@ class CanBackend(Backend):
         not_ready = [b.name for b in self.boards.values() if not b.ready and not b.lost]
         lost = {b.name: b.lost_reason for b in self.boards.values() if b.lost}
         if self.e_stop_latched:
-            level, message = Level.ERROR, "e-stop latched"
+            level, message = Level.ERROR, "e-stop latched" + ("" if self.released else ": holding")
+        elif self.released:
+            level, message = Level.WARN, "disabled: released (enable to arm)"
         elif lost:
-            level, message = Level.ERROR, f"lost board(s) {lost}: zero until re-enabled"
+            level, message = Level.ERROR, f"lost board(s) {lost}: holding until re-enabled"
         elif self.armed:
             level, message = Level.OK, "enabled"
         elif not self.enable_requested:
@@ -601,6 +627,7 @@ class CanBackend(Backend):
                 "e_stop": str(self.e_stop_latched),
                 "armed": str(self.armed),
                 "enable_requested": str(self.enable_requested),
+                "released": str(self.released),
             },
         )
 
@@ -623,7 +650,9 @@ class CanBackend(Backend):
             )
         elif link.lost:
             now_in = f"{link.state} {link.fault}" if link.fault is not Fault.NONE else link.state
-            message = f"{now_in}; lost ({link.lost_reason}): zero until re-enabled"
+            faulted = link.state is BoardState.FAULT and link.fault not in HOLDING_FAULTS
+            outputs = "released" if self.released or faulted else "holding"
+            message = f"{now_in}; lost ({link.lost_reason}): {outputs} until re-enabled"
             level = Level.ERROR
         elif link.state is BoardState.FAULT:
             level, message = Level.ERROR, f"FAULT {link.fault}"

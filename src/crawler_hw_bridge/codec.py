@@ -54,8 +54,14 @@ class Fault(StrEnum):
     INTERNAL = "INTERNAL"
 
 
+#: Faults a board holds through (it lost the host; its actuators are fine): zero speed, last
+#: torques. Any other code leaves it unable to hold: it releases (docs/can_protocol.md).
+HOLDING_FAULTS = frozenset({Fault.HEARTBEAT_TIMEOUT, Fault.SETPOINT_TIMEOUT})
+
+
 class Request(StrEnum):
-    """``SetState.Request``: IDLE switches the actuators off and clears a latched FAULT."""
+    """``SetState.Request``: IDLE releases (actuators off, a latched FAULT cleared, a hold
+    dropped); ENABLE enables from READY or clears a latched FAULT, starting from the hold."""
 
     IDLE = "IDLE"
     ENABLE = "ENABLE"

@@ -54,7 +54,7 @@ CAN_SPECS: tuple[ParamSpec, ...] = (
     _can(
         "rx_timeout_s",
         0.05,
-        "a board silent this long is stale and its actuators zeroed, s",
+        "a board silent this long is stale and sent the hold, s",
         0.005,
         10.0,
     ),

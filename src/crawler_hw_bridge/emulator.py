@@ -9,7 +9,8 @@ plant's readings back as feedback frames at the DBC cycle times, quantised by th
 `crawler_hw_bridge.fault_bus.InjectedFaultBus`.
 
 Fault injection: :meth:`FirmwareEmulator.drop_board`, :meth:`delay_frames`,
-:meth:`corrupt_payloads`, :meth:`flood`, :meth:`force_bus_off`. Time is the plant's time.
+:meth:`corrupt_payloads`, :meth:`flood`, :meth:`force_bus_off`, :meth:`fail_board`. Time is the
+plant's time.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from itertools import count
 import can
 import numpy as np
 
-from crawler_hw_bridge.codec import CMD_BITS, HOST, Codec
+from crawler_hw_bridge.codec import CMD_BITS, HOST, Codec, Fault
 from crawler_hw_bridge.fault_bus import BusOff, InjectedFaultBus
 from crawler_hw_bridge.firmware import EmulatedBoard, Frame
 from crawler_hw_bridge.wiring import torque_constants as robot_torque_constants
@@ -155,6 +156,12 @@ class FirmwareEmulator:
     def force_bus_off(self, duration_s: float) -> None:
         """Put the host's controller bus-off for ``duration_s`` s of plant time."""
         self._bus_off.until_s = self._clock() + duration_s
+
+    def fail_board(self, board: str, fault: Fault) -> None:
+        """A fault of ``board`` itself (e.g. OVERCURRENT): it enters FAULT and reports it; it
+        releases its actuators unless ``fault`` is a watchdog code (`codec.HOLDING_FAULTS`)."""
+        now = self._clock()
+        self._send(board, [self.boards[board].fail(fault, now)], now)
 
     # --- the step -----------------------------------------------------------------------------
 

@@ -2,14 +2,20 @@
 feedback schedule, speaking ``omnicrawler.dbc``::
 
     BOOT --boot_time_s--> READY --SetState(ENABLE), host heartbeat fresh--> ENABLED
-    ENABLED --heartbeat or setpoint watchdog--> FAULT   (latched: only SetState(IDLE) clears it)
+    ENABLED --heartbeat or setpoint watchdog--> FAULT   (latched: heartbeats and setpoints
+                                                         do not clear it)
+    FAULT --SetState(ENABLE), host heartbeat fresh--> ENABLED   (resumes from the hold)
     ENABLED/FAULT --SetState(IDLE)--> READY
     any --EStop(STOP)--> ESTOP --EStop(RELEASE)--> READY
 
 The watchdogs latch moteus-style (fed by the host heartbeat and by each setpoint frame;
-ODrive-style, a setpoint stream that stops trips it even when heartbeats continue). Actuator
-outputs are zero outside ENABLED. Feedback values come from a plant sample; the bus itself is
-`crawler_hw_bridge.emulator`'s.
+ODrive-style, a setpoint stream that stops trips it even when heartbeats continue). The safe
+state holds the robot: a board that leaves ENABLED for ESTOP or a watchdog FAULT *holds* —
+drive and roll velocity loops at zero speed with their last torque feed-forward, the SEA its
+last torque setpoint — through ESTOP, FAULT and the READY after an e-stop release, until
+SetState(ENABLE) (the setpoints start from the hold) or SetState(IDLE), the one explicit
+release (actuators off). A fault of its own actuators (:meth:`EmulatedBoard.fail`) releases.
+Feedback values come from a plant sample; the bus itself is `crawler_hw_bridge.emulator`'s.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from crawler_hw_bridge.codec import (
+    HOLDING_FAULTS,
     BoardState,
     Codec,
     ConfigKey,
@@ -77,6 +84,7 @@ class EmulatedBoard:
         self.last_heartbeat_s = -math.inf
         self.counter = 0
         self.rx_errors = 0
+        self.holding = False  # outside ENABLED: the actuators hold the last setpoints
         self.transitions: list[Transition] = []
         self._kt = torque_constants
         self._commands = command_signals(name)
@@ -97,14 +105,22 @@ class EmulatedBoard:
 
     def _trip(self, fault: Fault, age_s: float, now_s: float) -> Frame:
         self.fault = fault
+        held = self.state is BoardState.ENABLED or self.holding
+        self.holding = held and fault in HOLDING_FAULTS
         self._enter(BoardState.FAULT, now_s, f"{fault} after {age_s:.3f} s")
         return "FaultReport", {"Code": fault, "Source": "BOARD", "Age": age_s}
+
+    def fail(self, fault: Fault, now_s: float) -> Frame:
+        """A fault of the board itself (fault injection): FAULT with ``fault``, released unless
+        it is one of `codec.HOLDING_FAULTS`; returns the FaultReport."""
+        return self._trip(fault, 0.0, now_s)
 
     def receive(self, decoded: Decoded, now_s: float) -> list[Frame]:
         """Handle one valid frame addressed to this board (or broadcast); returns replies."""
         kind, values = decoded.kind, decoded.values
         if kind == "EStop":
             if values["Active"] == EStopAction.STOP:
+                self.holding = self.holding or self.state is BoardState.ENABLED
                 self._enter(BoardState.ESTOP, now_s, "e-stop frame")
             elif self.state is BoardState.ESTOP:
                 self.fault = Fault.NONE
@@ -124,15 +140,22 @@ class EmulatedBoard:
         return []
 
     def _request(self, request: Request, now_s: float) -> None:
-        if request is Request.IDLE and self.state in (BoardState.ENABLED, BoardState.FAULT):
-            self.fault = Fault.NONE
-            self._enter(BoardState.READY, now_s, "SetState(IDLE)")
-        elif request is Request.ENABLE and self.state is BoardState.READY:
+        if request is Request.IDLE:
+            self.holding = False  # the explicit release, in any state
+            if self.state in (BoardState.ENABLED, BoardState.FAULT):
+                self.fault = Fault.NONE
+                self._enter(BoardState.READY, now_s, "SetState(IDLE)")
+        elif request is Request.ENABLE and self.state in (BoardState.READY, BoardState.FAULT):
             hb_age = now_s - self.last_heartbeat_s
             if hb_age <= self.config[ConfigKey.HEARTBEAT_TIMEOUT]:
-                for kind in self._setpoints:
-                    self._setpoints[kind] = dict.fromkeys(self._setpoints[kind], 0.0)
+                for kind, rows in self._commands.items():  # start from the hold, or from zero
+                    held = self._setpoints[kind]
+                    for signal, _, attr in rows:
+                        if attr == "velocity" or not self.holding:
+                            held[signal] = 0.0
                     self._setpoint_s[kind] = now_s
+                self.holding = False
+                self.fault = Fault.NONE
                 self._enter(BoardState.ENABLED, now_s, "SetState(ENABLE)")
 
     def tick(self, now_s: float) -> list[Frame]:
@@ -150,12 +173,15 @@ class EmulatedBoard:
         return []
 
     def outputs(self) -> dict[str, dict[str, float]]:
-        """joint -> {'velocity': v, 'effort': e} of this board's actuators (zero unless ENABLED)."""
+        """joint -> {'velocity': v, 'effort': e} of this board's actuators: the setpoints in
+        ENABLED; while holding, zero velocity and the last torques (feed-forward, SEA torque,
+        within the DBC range, i.e. the actuator's limit); else zero."""
         out: dict[str, dict[str, float]] = {}
         enabled = self.state is BoardState.ENABLED
         for kind, rows in self._commands.items():
             for signal, joint, attr in rows:
-                value = float(self._setpoints[kind][signal]) if enabled else 0.0
+                applied = enabled or (self.holding and attr == "effort")
+                value = float(self._setpoints[kind][signal]) if applied else 0.0
                 out.setdefault(joint, {"velocity": 0.0, "effort": 0.0})[attr] = value
         return out
 

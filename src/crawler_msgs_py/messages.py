@@ -174,6 +174,11 @@ class _JointCommand:
     def zero(cls):
         return cls()
 
+    def hold(self):
+        """This command as a hold: no motion (velocity 0), its torques kept — a drive's
+        feed-forward carrying its share of the weight, an SEA's clamping torque."""
+        return type(self)(effort=self.effort)
+
     def to_msg(self, stamp_s: float = 0.0) -> JointState:
         msg = JointState()
         msg.header.stamp = s_to_stamp(stamp_s)
@@ -228,7 +233,9 @@ class SeaSetpoint(_JointCommand):
 
 @dataclass(frozen=True)
 class RobotCommand:
-    """Everything a backend actuates in one cycle; :meth:`zero` is the safe state."""
+    """Everything a backend actuates in one cycle. The safe state of a climbing robot holds
+    (:meth:`hold`: no motion, the clamping kept); :meth:`zero` releases everything and is
+    only for an explicit disarm."""
 
     module: ModuleCommand = field(default_factory=ModuleCommand)
     sea: SeaCommand = field(default_factory=SeaCommand)
@@ -236,6 +243,10 @@ class RobotCommand:
     @classmethod
     def zero(cls) -> RobotCommand:
         return cls()
+
+    def hold(self) -> RobotCommand:
+        """This command as the hold of both streams (see `ModuleCommand.hold`)."""
+        return RobotCommand(module=self.module.hold(), sea=self.sea.hold())
 
 
 @dataclass(frozen=True)
