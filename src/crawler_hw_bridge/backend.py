@@ -31,7 +31,6 @@ import logging
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, fields
 from typing import Any
 
 import can
@@ -39,7 +38,6 @@ import numpy as np
 
 from crawler_hw_bridge.bus import BusHealth, CanBus, bus_opener
 from crawler_hw_bridge.codec import (
-    HOLDING_FAULTS,
     HOST,
     BoardState,
     Codec,
@@ -51,6 +49,14 @@ from crawler_hw_bridge.codec import (
 )
 from crawler_hw_bridge.config import CanConfig
 from crawler_hw_bridge.errors import CanInitError, CanTimeoutError
+from crawler_hw_bridge.host_status import (
+    BoardLink,
+    SafetyFlags,
+    board_diagnostic,
+    bus_diagnostic,
+    protocol_diagnostic,
+    safety_diagnostic,
+)
 from crawler_hw_bridge.wiring import (
     BOARDS,
     IMU_BOARD,
@@ -62,11 +68,10 @@ from crawler_hw_bridge.wiring import (
 )
 from crawler_model.config import RobotSpec, load_robot_file, resolve_config
 from crawler_msgs_py.backend import Backend, BackendSample
-from crawler_msgs_py.messages import Diagnostic, ImuState, Level, RobotCommand, RobotState
+from crawler_msgs_py.messages import Diagnostic, ImuState, RobotCommand, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, SEA_JOINTS, SEA_MOTORS
 
 _LOG = logging.getLogger("crawler_hw_bridge")
-DIAG_PREFIX = "omnicrawler/can: "
 #: How long a clamp or a rejected frame keeps the protocol diagnostic at WARN, s.
 PROTOCOL_WARN_HOLD_S = 1.0
 #: After start and after an e-stop release, boards still in ESTOP are sent RELEASE for this
@@ -74,40 +79,7 @@ PROTOCOL_WARN_HOLD_S = 1.0
 RELEASE_WINDOW_S = 1.0
 #: Shortest interval between two state/config requests to one board (until it answers), s.
 REQUEST_INTERVAL_S = 0.02
-_READY = (BoardState.READY, BoardState.ENABLED)
 SpringModel = tuple[Sequence[float], Sequence[float], Sequence[float]]
-
-
-@dataclass
-class BoardLink:
-    """What the host knows about one board."""
-
-    name: str
-    node_id: int
-    state: BoardState | None = None  # None: never heard, or stale since
-    fault: Fault = Fault.NONE
-    last_rx_s: float = -math.inf
-    stale: bool = True
-    stale_events: int = 0
-    lost: bool = False
-    lost_reason: str = ""
-    config_acked: set[ConfigKey] = field(default_factory=set)
-    next_request_s: float = -math.inf
-    fault_reports: int = 0
-    last_fault_report: str = ""
-    rx_errors_reported: int = 0
-    release_pending: bool = False  # owes it a SetState(IDLE) after an explicit disable
-
-    @property
-    def ready(self) -> bool:
-        """Fresh, configured and enable-able: READY, ENABLED, or FAULT once re-enabled (not
-        lost: SetState(ENABLE) clears its latch)."""
-        re_enabled = self.state is BoardState.FAULT and not self.lost
-        return (
-            not self.stale
-            and (self.state in _READY or re_enabled)
-            and self.config_acked == set(ConfigKey)
-        )
 
 
 class CanBackend(Backend):
@@ -556,110 +528,18 @@ class CanBackend(Backend):
             self._send(link.name, "SetState", {"Request": request})
             link.next_request_s = now + period
 
-    # --- diagnostics --------------------------------------------------------------------------
-
     def diagnostics(self) -> list[Diagnostic]:
         now = self._clock()
-        out = [self._bus_diagnostic(), self._protocol_diagnostic(now), self._safety_diagnostic()]
-        out += [self._board_diagnostic(link, now) for link in self.boards.values()]
+        recent = now - self._last_protocol_event_s <= PROTOCOL_WARN_HOLD_S
+        out = [
+            bus_diagnostic(self.bus, self.config),
+            protocol_diagnostic(self.codec.stats, self.clamps, recent),
+            safety_diagnostic(self.boards.values(), self.safety_flags),
+        ]
+        out += [board_diagnostic(link, now, self.safety_flags) for link in self.boards.values()]
         return out
 
-    def _bus_diagnostic(self) -> Diagnostic:
-        cfg = self.config
-        if self.bus is None:
-            return Diagnostic(DIAG_PREFIX + "bus", Level.STALE, "not started")
-        s = self.bus.stats
-        level = {
-            BusHealth.ACTIVE: Level.OK,
-            BusHealth.ERROR_PASSIVE: Level.WARN,
-            BusHealth.BUS_OFF: Level.ERROR,
-            BusHealth.CLOSED: Level.STALE,
-        }[self.bus.health]
-        message = str(self.bus.health)
-        if self.bus.health is BusHealth.BUS_OFF:
-            message += f": re-opening at t = {self.bus.next_reopen_s:.3f} s"
-        if level is not Level.OK and self.bus.last_error:
-            message += f" ({self.bus.last_error})"
-        values = {k.name: str(getattr(s, k.name)) for k in fields(s)}
-        values |= {"backoff_s": f"{self.bus.backoff_s:.3f}", "last_error": self.bus.last_error}
-        return Diagnostic(
-            DIAG_PREFIX + "bus",
-            level,
-            message,
-            values,
-            f"{cfg.interface}:{cfg.channel}@{cfg.bitrate}",
-        )
-
-    def _protocol_diagnostic(self, now: float) -> Diagnostic:
-        st = self.codec.stats
-        recent = now - self._last_protocol_event_s <= PROTOCOL_WARN_HOLD_S
-        clamped = sum(self.clamps.values())
-        values = {k.name: str(getattr(st, k.name)) for k in fields(st)}
-        values |= {f"clamped.{m}.{s}": str(n) for (m, s), n in self.clamps.items()}
-        message = (
-            f"rejected {st.rejected} frame(s) (unknown id {st.unknown_id}, bad DLC {st.bad_dlc}, "
-            f"out of range {st.out_of_range}); clamped {clamped} command value(s)"
-        )
-        return Diagnostic(
-            DIAG_PREFIX + "protocol", Level.WARN if recent else Level.OK, message, values
-        )
-
-    def _safety_diagnostic(self) -> Diagnostic:
-        not_ready = [b.name for b in self.boards.values() if not b.ready and not b.lost]
-        lost = {b.name: b.lost_reason for b in self.boards.values() if b.lost}
-        if self.e_stop_latched:
-            level, message = Level.ERROR, "e-stop latched" + ("" if self.released else ": holding")
-        elif self.released:
-            level, message = Level.WARN, "disabled: released (enable to arm)"
-        elif lost:
-            level, message = Level.ERROR, f"lost board(s) {lost}: holding until re-enabled"
-        elif self.armed:
-            level, message = Level.OK, "enabled"
-        elif not self.enable_requested:
-            level, message = Level.WARN, "disabled (enable to arm)"
-        else:
-            level, message = Level.WARN, f"waiting for board(s) {not_ready} to be ready"
-        return Diagnostic(
-            DIAG_PREFIX + "safety",
-            level,
-            message,
-            {
-                "e_stop": str(self.e_stop_latched),
-                "armed": str(self.armed),
-                "enable_requested": str(self.enable_requested),
-                "released": str(self.released),
-            },
-        )
-
-    def _board_diagnostic(self, link: BoardLink, now: float) -> Diagnostic:
-        age = now - link.last_rx_s
-        values = {
-            "state": str(link.state or "silent"),
-            "fault": str(link.fault),
-            "age_s": f"{age:.3f}" if math.isfinite(age) else "inf",
-            "stale_events": str(link.stale_events),
-            "lost": str(link.lost),
-            "fault_reports": str(link.fault_reports),
-            "last_fault_report": link.last_fault_report,
-            "board_rx_errors": str(link.rx_errors_reported),
-        }
-        if link.stale:
-            level, message = (
-                Level.STALE,
-                (f"stale: silent for {age:.3f} s" if math.isfinite(age) else "never heard"),
-            )
-        elif link.lost:
-            now_in = f"{link.state} {link.fault}" if link.fault is not Fault.NONE else link.state
-            faulted = link.state is BoardState.FAULT and link.fault not in HOLDING_FAULTS
-            outputs = "released" if self.released or faulted else "holding"
-            message = f"{now_in}; lost ({link.lost_reason}): {outputs} until re-enabled"
-            level = Level.ERROR
-        elif link.state is BoardState.FAULT:
-            level, message = Level.ERROR, f"FAULT {link.fault}"
-        elif link.state is BoardState.ENABLED or (link.ready and not self.armed):
-            level, message = Level.OK, str(link.state)
-        else:
-            level, message = Level.WARN, str(link.state)
-        return Diagnostic(
-            DIAG_PREFIX + f"board {link.name}", level, message, values, f"can node {link.node_id}"
-        )
+    @property
+    def safety_flags(self) -> SafetyFlags:
+        """The host's e-stop, arming and release state."""
+        return SafetyFlags(self.e_stop_latched, self.armed, self.enable_requested, self.released)
