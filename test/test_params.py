@@ -1,6 +1,7 @@
 """Parameter tables: pure checks, and the rclpy declaration with descriptors and validation."""
 
 import math
+from array import array
 from dataclasses import dataclass
 
 import pytest
@@ -76,6 +77,11 @@ def test_declare_describes_and_validates(ros_context):
         good = node.set_parameters([Parameter("timeout_s", value=0.5)])[0]
         assert good.successful and seen == [{"timeout_s": 0.5}]
         assert not node.set_parameters([Parameter("backend", value="can")])[0].successful
+        # arrays arrive as array.array from rclpy (and `ros2 param set`): valid ones are taken
+        gains = Parameter("gains", value=array("d", [2.0, 0.5]))
+        assert node.set_parameters([gains])[0].successful
+        assert seen[-1] == {"gains": [2.0, 0.5]} and isinstance(seen[-1]["gains"], list)
+        assert not node.set_parameters([Parameter("gains", value=[2.0, -0.5])])[0].successful
     finally:
         node.destroy_node()
 

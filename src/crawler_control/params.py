@@ -8,6 +8,7 @@ values before the node sees them.
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -69,7 +70,12 @@ def declare(
     table = {s.name: s for s in specs}
 
     def _on_set(params: list) -> SetParametersResult:
-        changes = {p.name: p.value for p in params if p.name in table}
+        # rclpy hands array parameters over as array.array: the tables speak lists
+        changes = {
+            p.name: list(p.value) if isinstance(p.value, array) else p.value
+            for p in params
+            if p.name in table
+        }
         errors = check_all(specs, changes)
         errors += [f"{n}: read-only" for n in changes if table[n].read_only]
         if errors:
