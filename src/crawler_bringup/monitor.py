@@ -24,14 +24,16 @@ class ClimbMonitor:
     """Climb figures from ground truth, fed sample by sample (pure); the samples go to
     ``recorder`` (:class:`crawler_bringup.recorder.Recorder`).
 
-    ``climbed_m`` is the newest axial displacement of ``base_link`` (+ = toward module 1, up in a
-    vertical pipe). Slip per module is the time integral of its slip velocity; ``max_slip_m``
-    the largest magnitude any module reached. The robot *fell* when it ended up more than
-    ``fall_threshold_m`` behind its best position in the commanded direction — for a climb, it
-    slid back that far from its highest point; for a descent, it went that much further down
-    than commanded. The wall contact is lost when the total normal force stays below
-    ``contact_lost_n`` for ``contact_lost_s`` after contact was made. Diagnostics at WARN or
-    above are kept (first message per status name).
+    ``climbed_m`` is the newest axial displacement of ``base_link`` (+ = toward module 1, up in
+    a vertical pipe). Slip per module is the time integral of its slip velocity, except while
+    the robot, having touched the wall, has no contact (total normal force < ``contact_lost_n``)
+    and from the loss of the wall contact on (a track spinning outside the pipe does not slip on
+    it); ``max_slip_m`` the largest magnitude any module reached. The robot *fell* when it ended
+    up more than ``fall_threshold_m`` behind its best position in the commanded direction — for
+    a climb, it slid back that far from its highest point; for a descent, it went that much
+    further down than commanded. The wall contact is lost when the total normal force stays
+    below ``contact_lost_n`` for ``contact_lost_s`` after contact was made. Diagnostics at WARN
+    or above are kept (first message per status name).
     """
 
     speed_mps: float
@@ -87,11 +89,13 @@ class ClimbMonitor:
         if t is None or (last is not None and t <= last):
             self._pending = contacts
             return
-        if last is not None:
+        in_contact = contacts.normal_force_n.sum() >= self.contact_lost_n
+        on_wall = self._contact_lost_at_s is None and (in_contact or not self._had_contact)
+        if last is None:
+            self._first_t_s = t
+        elif on_wall:
             self._slip_m += contacts.slip_velocity_mps * (t - last)
             self._max_slip_m = max(self._max_slip_m, float(np.max(np.abs(self._slip_m))))
-        else:
-            self._first_t_s = t
         x = contacts.axial_position_m
         t0 = max(self._first_t_s, self.speed_from_s)
         progress = x - min(self.speed_mps, 0.0) * max(t - t0, 0.0)
@@ -99,7 +103,7 @@ class ClimbMonitor:
         self._drawdown_m = max(self._drawdown_m, self._best_m - progress)
         if self._fell_at_s is None and self._drawdown_m > self.fall_threshold_m:
             self._fell_at_s = t
-        if contacts.normal_force_n.sum() >= self.contact_lost_n:
+        if in_contact:
             self._had_contact, self._no_contact_since_s = True, None
         elif self._had_contact and self._no_contact_since_s is None:
             self._no_contact_since_s = t

@@ -30,6 +30,34 @@ from crawler_sim_bridge.contacts import WallContacts
 from crawler_sim_bridge.joints import JointSetup, sea_hold_effort_nm
 from crawler_sim_bridge.model import SimModel
 
+#: The traction status warns when a module's track slid more than SLIP_WARN_M along the wall
+#: within the last SLIP_WINDOW_S. 15 mm is 1.7x the worst settling transient of a nominal run
+#: (<= 9 mm at start and when a climb starts, docs/bringup.md) and under a third of the 50 mm
+#: after which a run counts as fallen; the 1 s window holds such a transient (<= 0.1 s) whole
+#: and flags a creep of 15 mm/s or more.
+SLIP_WARN_M = 0.015
+SLIP_WINDOW_S = 1.0
+
+
+class SlipWindow:
+    """Slip distance ∫|slip velocity| dt of each module over the last ``window_s`` (m), from
+    one slip velocity sample per physics step of ``dt_s``."""
+
+    def __init__(self, modules: int, window_s: float, dt_s: float) -> None:
+        self._dt_s = dt_s
+        self._steps = np.zeros((max(1, round(window_s / dt_s)), modules))
+        self._next = 0
+
+    def push(self, slip_mps: Sequence[float]) -> None:
+        """One step's slip velocities (m/s), module order."""
+        self._steps[self._next] = np.abs(slip_mps) * self._dt_s
+        self._next = (self._next + 1) % len(self._steps)
+
+    @property
+    def slip_m(self) -> list[float]:
+        """Slip distance of each module over the window (m)."""
+        return self._steps.sum(axis=0).tolist()
+
 
 class Actuation:
     """Every actuator of the robot, stepped at ``physics_hz``.
@@ -56,6 +84,7 @@ class Actuation:
             m.robot.motors_per_module,
             m.track_inertia_kgm2,
         )
+        self.slip_window = SlipWindow(n_mod, SLIP_WINDOW_S, self.dt)
         #: per module: False = no axial track force (fault injection)
         self.traction = [True] * n_mod
         self.roll_servo = VelocityServo(m.roll, n_mod)
@@ -118,6 +147,7 @@ class Actuation:
         force = self.track.update(
             self._drive_cmd, self._drive_ff, contacts.ground_speed_mps, caps, dt
         )
+        self.slip_window.push(self.track.slip_mps)
         self.roll_tau = self.roll_servo.update(self._roll_cmd, qd[4:7], self._roll_ff, dt)
         joint_tau = self.springs.update(q[0:4], qd[0:4])
         sea_tau = self.sea.update(self._sea_cmd, q[1:3], qd[1:3], dt)
@@ -161,17 +191,20 @@ class Actuation:
         return position, velocity, effort
 
     def diagnostics(self, prefix: str, sea_joint_rad: Sequence[float]) -> list[Diagnostic]:
-        """``<prefix>: traction`` (slipping modules) and ``<prefix>: sea`` (SEA spring
-        deflection beyond its travel), given the J2, J3 angles ``sea_joint_rad`` (rad)."""
-        slipping = [MODULES[i] for i, s in enumerate(self.track.slipping) if s]
+        """``<prefix>: traction`` (WARN: modules whose track slid more than `SLIP_WARN_M` within
+        the last `SLIP_WINDOW_S`) and ``<prefix>: sea`` (SEA spring deflection beyond its
+        travel), given the J2, J3 angles ``sea_joint_rad`` (rad)."""
+        window_m = self.slip_window.slip_m
+        slipping = [m for m, d in zip(MODULES, window_m, strict=True) if d > SLIP_WARN_M]
         traction = Diagnostic(
             f"{prefix}: traction",
             Level.WARN if slipping else Level.OK,
-            f"slipping: {', '.join(slipping)}" if slipping else "gripping",
-            {
-                f"{m}_slip_mps": f"{v:.4f}"
-                for m, v in zip(MODULES, self.track.slip_mps, strict=True)
-            },
+            f"slipping: {', '.join(slipping)} (> {1000 * SLIP_WARN_M:g} mm within "
+            f"{SLIP_WINDOW_S:g} s)"
+            if slipping
+            else "gripping",
+            {f"{m}_slip_mps": f"{v:.4f}" for m, v in zip(MODULES, self.track.slip_mps, strict=True)}
+            | {f"{m}_slip_window_m": f"{d:.4f}" for m, d in zip(MODULES, window_m, strict=True)},
         )
         deflection = [a - q for a, q in zip(self.sea.angle_rad, sea_joint_rad, strict=True)]
         limit = self._deflection_limit_rad
