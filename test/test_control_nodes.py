@@ -14,6 +14,7 @@ validation and application, rejection of malformed messages, services and diagno
 import copy
 import math
 import time
+from array import array
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -274,16 +275,19 @@ def test_bad_runtime_parameter_rejected(make, cls, bad, reason):
         (ModuleSyncNode, "drive.k_track", 2.5, lambda c: c.drive.k_track),
         (RollAlignmentNode, "k_p", 1.25, lambda c: c.k_p),
         (SeaTorqueControllerNode, "k_p", 3.5, lambda c: c.gains.k_p),
+        # arrays arrive as array.array, as from `ros2 param set`
+        (ModuleSyncNode, "load.share", array("d", [1.0, 1.5, 1.0]), lambda c: list(c.load_share)),
     ],
 )
 def test_good_runtime_parameter_applied(make, cls, name, value, field):
     h = make(cls)
     core = h.node.core
-    assert field(core.config) != value
+    expected = list(value) if isinstance(value, array) else value
+    assert field(core.config) != expected
     assert h.node.set_parameters([Parameter(name, value=value)])[0].successful
-    assert h.node.params[name] == value
+    assert h.node.params[name] == expected
     assert h.node.core is core  # the running core is reconfigured, not replaced
-    assert field(core.config) == value
+    assert field(core.config) == expected
 
 
 #: Per node: the contract topics it publishes and subscribes (besides /rosout,
@@ -297,7 +301,7 @@ WIRING = {
     RollAlignmentNode: ({Topics.ROLL_COMMAND}, {Topics.IMU, Topics.ROLL_TARGET}),
     SeaTorqueControllerNode: (
         {Topics.SEA_COMMANDS, Topics.SEA_SETPOINTS},
-        {Topics.JOINT_STATES, Topics.SEA_SETPOINTS, Topics.E_STOP},
+        {Topics.JOINT_STATES, Topics.SEA_SETPOINTS, Topics.E_STOP, Topics.IMU},
     ),
 }
 

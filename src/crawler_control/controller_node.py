@@ -20,7 +20,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from crawler_control.params import declare
+from crawler_control.params import declare, parameter_values
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec
 from crawler_msgs_py.messages import Diagnostic, Level, diagnostic_array
@@ -163,8 +163,7 @@ class ControllerNode(Node):
 
     # -- internals ----------------------------------------------------------------------------
     def _changes(self, params: list) -> dict[str, Any]:
-        names = {s.name for s in self.specs}
-        return {p.name: p.value for p in params if p.name in names}
+        return parameter_values(params, {s.name for s in self.specs})
 
     def _validate_params(self, params: list) -> SetParametersResult:
         try:

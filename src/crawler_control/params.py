@@ -9,7 +9,7 @@ values before the node sees them.
 from __future__ import annotations
 
 from array import array
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Container, Iterable, Sequence
 from typing import Any
 
 from rcl_interfaces.msg import (
@@ -22,7 +22,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 
 from crawler_model.params import ParamSpec, check_all
 
-__all__ = ["ParamSpec", "check_all", "declare"]
+__all__ = ["ParamSpec", "check_all", "declare", "parameter_values"]
 
 
 def _descriptor(spec: ParamSpec):
@@ -42,6 +42,16 @@ def _descriptor(spec: ParamSpec):
                 FloatingPointRange(from_value=spec.lo, to_value=spec.hi, step=0.0)
             ]
     return desc
+
+
+def parameter_values(params: Iterable[Any], names: Container[str]) -> dict[str, Any]:
+    """name -> value of the rclpy ``params`` named in ``names``; array parameters (rclpy hands
+    them over as ``array.array``) as lists, as the tables speak them."""
+    return {
+        p.name: list(p.value) if isinstance(p.value, array) else p.value
+        for p in params
+        if p.name in names
+    }
 
 
 def declare(
@@ -70,12 +80,7 @@ def declare(
     table = {s.name: s for s in specs}
 
     def _on_set(params: list) -> SetParametersResult:
-        # rclpy hands array parameters over as array.array: the tables speak lists
-        changes = {
-            p.name: list(p.value) if isinstance(p.value, array) else p.value
-            for p in params
-            if p.name in table
-        }
+        changes = parameter_values(params, table)
         errors = check_all(specs, changes)
         errors += [f"{n}: read-only" for n in changes if table[n].read_only]
         if errors:
