@@ -29,7 +29,6 @@ is due.
 from __future__ import annotations
 
 import itertools
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +38,7 @@ import yaml
 from pydantic import AfterValidator, Field, PlainValidator, model_validator
 
 from crawler_control.teleop import UNUSED, TeleopConfig
+from crawler_model.config import read_yaml
 from crawler_model.schemas import Finite, Flag, Section, parse
 
 BUTTON_ROLES = ("deadman", "turbo", "e_stop", "reset")
@@ -205,8 +205,7 @@ def load_joy_script(path: str | Path) -> JoyScript:
     """Read a joy script (``.yaml``/``.yml``/``.json``). Raises JoyScriptError."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-        data = json.loads(text) if p.suffix == ".json" else yaml.safe_load(text)
+        data = read_yaml(p)  # JSON is YAML
     except (OSError, ValueError, yaml.YAMLError) as exc:
         raise JoyScriptError(f"{p}: cannot read joy script: {exc}") from None
     return JoyScript.from_dict(data, str(p))

@@ -73,16 +73,54 @@ def resolve_config(name: str | Path) -> Path:
     raise FileNotFoundError(f"configuration file not found: {name}")
 
 
+#: Limits of every configuration file read (scenarios and joy scripts may come from users):
+#: bigger files and more aliases (a "billion laughs" bomb expands exponentially when validated)
+#: are refused before anything is built from them.
+MAX_YAML_BYTES = 1 << 20
+MAX_YAML_ALIASES = 16
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses more than MAX_YAML_ALIASES aliases."""
+
+    _aliases = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            self._aliases += 1
+            if self._aliases > MAX_YAML_ALIASES:
+                raise yaml.YAMLError(f"more than {MAX_YAML_ALIASES} aliases: refused")
+        return super().compose_node(parent, index)
+
+
+def read_yaml(path: str | Path) -> Any:
+    """The parsed content of a YAML (or JSON) file, read with the safe loader within the limits
+    above.
+
+    Raises:
+        OSError: the file cannot be read.
+        yaml.YAMLError: not YAML, or too many aliases.
+        ValueError: the file is larger than MAX_YAML_BYTES.
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    if size > MAX_YAML_BYTES:
+        raise ValueError(f"{path}: {size} bytes, more than the {MAX_YAML_BYTES} a file may have")
+    return yaml.load(path.read_text(encoding="utf-8"), Loader=_BoundedLoader)
+
+
 def load_yaml(name: str | Path) -> dict[str, Any]:
     """Parse a YAML mapping, e.g. ``load_yaml("robot.yaml")`` or ``load_yaml("scenarios/x.yaml")``.
 
     Raises:
         FileNotFoundError: see `resolve_config`.
-        ValueError: the file does not hold a YAML mapping.
+        ValueError: the file does not hold a YAML mapping, or is over the limits of `read_yaml`.
     """
     path = resolve_config(name)
-    with path.open(encoding="utf-8") as stream:
-        data = yaml.safe_load(stream)
+    try:
+        data = read_yaml(path)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: {exc}") from None
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a YAML mapping at the top level")
     return data

@@ -16,7 +16,7 @@ import yaml
 from pydantic import Field, model_validator
 
 from crawler_model import statics
-from crawler_model.config import config_dir
+from crawler_model.config import config_dir, read_yaml
 from crawler_model.pipes import PipePath
 from crawler_model.schemas import (
     Finite,
@@ -250,8 +250,7 @@ def load_scenario(name: str | Path) -> Scenario:
                 "(or a path to a scenario .yaml)"
             )
     try:
-        with path.open(encoding="utf-8") as stream:
-            data = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError) as exc:
+        data = read_yaml(path)
+    except (OSError, ValueError, yaml.YAMLError) as exc:
         raise ScenarioError(f"{path}: cannot read scenario: {exc}") from None
     return parse_scenario(data, path.stem, path)
