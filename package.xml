@@ -27,6 +27,7 @@
        matplotlib (python3-matplotlib, pip extra [plots]). -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -22,17 +22,3 @@ def ros_context():
         yield context
     finally:
         rclpy.try_shutdown(context=context)
-
-
-def interrupt(child, timeout_s: float = 15.0) -> tuple[bytes, bytes]:
-    """Ctrl-C a spawned ROS process and reap it (killed if it ignores SIGINT); (stdout, stderr)."""
-    import signal
-    import subprocess
-
-    child.send_signal(signal.SIGINT)
-    try:
-        out, err = child.communicate(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        child.kill()
-        out, err = child.communicate()
-    return out or b"", err or b""

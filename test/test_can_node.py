@@ -4,20 +4,20 @@ boards, SIGINT sends the e-stop frame, a CAN error at start is one line and exit
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import can
 import pytest
 
+from commands import executable
 from crawler_hw_bridge.canlog import replay
 from crawler_hw_bridge.codec import BoardState
 from crawler_hw_bridge.config import CAN_SPECS, CanConfig
 from crawler_model.config import load_yaml
 
 ROOT = Path(__file__).parents[1]
-BRIDGE = [sys.executable, "-m", "crawler_bridge.main"]
+BRIDGE = executable("bridge", "crawler_bridge.main")
 
 
 def test_every_can_parameter_is_in_the_yaml_the_spec_table_and_the_docs():

@@ -4,12 +4,11 @@ like the SimBackend alone under the same command stream, directly and through `o
 import json
 import os
 import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from commands import executable
 from crawler_can_emulated.backend import EmulatedCanBackend
 from crawler_hw_bridge.codec import BoardState
 from crawler_hw_bridge.wiring import WIRING, torque_constants
@@ -64,11 +63,10 @@ def test_emulated_can_climbs_like_the_sim(scenario):
 
 
 def _run(backend: str) -> dict:
-    exe = Path(sys.executable).with_name("omnicrawler")
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     result = subprocess.run(
         [
-            str(exe),
+            *executable("omnicrawler", "crawler_bringup.cli"),
             "run",
             "--scenario",
             "vertical_glossy",

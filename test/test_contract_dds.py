@@ -12,7 +12,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool, Float64, String
 
-from conftest import interrupt
+from commands import interrupt
 from crawler_msgs_py import ALL_JOINTS, Topics, qos
 from crawler_msgs_py.messages import (
     BodyCommand,

@@ -25,9 +25,9 @@ def colcon_install(tmp_path_factory) -> Path:
         pytest.skip("colcon-core/colcon-ros not installed (pip install -e .[test])")
     tmp = tmp_path_factory.mktemp("ws")
     src = tmp / "src" / "omnicrawler"
-    files = subprocess.run(
-        ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True
-    )
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if files.returncode != 0:
+        pytest.skip("not a git checkout: the shipped file list is git's")
     for rel in files.stdout.split():
         if (ROOT / rel).is_file():
             (src / rel).parent.mkdir(parents=True, exist_ok=True)

@@ -6,13 +6,13 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from commands import executable
 from crawler_bringup.cli import main
 from crawler_bringup.monitor import ClimbMonitor, TorqueTracking, verdict
 from crawler_msgs_py.messages import ContactTruth, Diagnostic, Level
@@ -137,7 +137,7 @@ def test_bad_arguments_exit_2_with_one_line(argv, needle, capsys):
 
 def _run(args, **kwargs):
     return subprocess.Popen(
-        [str(Path(sys.executable).with_name("omnicrawler")), "run", *args],
+        [*executable("omnicrawler", "crawler_bringup.cli"), "run", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         env=dict(os.environ),  # conftest: loopback discovery and this run's domain id

@@ -26,7 +26,7 @@ from crawler_msgs_py.messages import (
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, PASSIVE_JOINTS
 from crawler_sim_bridge.backend import SimBackend
 from crawler_sim_bridge.errors import SimError
-from crawler_sim_bridge.urdf import repo_urdf_path
+from crawler_sim_bridge.urdf import urdf_path
 
 
 @pytest.fixture
@@ -192,7 +192,7 @@ def test_snapshot_renders_the_robot(sim: SimBackend, tmp_path) -> None:
 
 
 def test_robot_description_is_the_installed_urdf(sim: SimBackend) -> None:
-    assert sim.robot_description() == repo_urdf_path().read_text(encoding="utf-8")
+    assert sim.robot_description() == urdf_path().read_text(encoding="utf-8")
 
 
 def test_gui_without_a_display_is_refused(monkeypatch) -> None:

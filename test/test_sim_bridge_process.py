@@ -3,25 +3,16 @@ exits 0."""
 
 import os
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import pytest
 
-from conftest import interrupt
+from commands import executable, interrupt
 from crawler_msgs_py.messages import RobotState, stamp_to_s
 from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS
 
 pytestmark = [pytest.mark.ros, pytest.mark.multiprocess]
-
-
-def _bridge_command() -> list[str]:
-    script = Path(sys.executable).with_name("bridge")
-    if script.exists():
-        return [str(script)]
-    return [sys.executable, "-m", "crawler_bridge.main"]
 
 
 def test_sim_bridge_process_publishes_and_exits_cleanly_on_sigint(ros_context):
@@ -30,7 +21,7 @@ def test_sim_bridge_process_publishes_and_exits_cleanly_on_sigint(ros_context):
 
     env = dict(os.environ)  # conftest: loopback discovery and this run's ROS_DOMAIN_ID
     child = subprocess.Popen(
-        [*_bridge_command(), "--ros-args", "-p", "real_time_factor:=2.0"],
+        [*executable("bridge", "crawler_bridge.main"), "--ros-args", "-p", "real_time_factor:=2.0"],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

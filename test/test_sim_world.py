@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import re
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pybullet
@@ -15,7 +16,7 @@ from crawler_model.config import RobotParams, config_dir, load_robot_file, load_
 from crawler_model.pipes import PipePath, plan_world, ring_pieces
 from crawler_model.scenario import ScenarioError, load_scenario, scenario_names
 from crawler_sim_bridge.model import SimModel
-from crawler_sim_bridge.urdf import repo_urdf_path, urdf_text
+from crawler_sim_bridge.urdf import urdf_text
 from crawler_sim_bridge.world import build_pipe
 
 SCENARIOS = (
@@ -165,7 +166,8 @@ def test_robot_yaml_errors_name_the_file_and_the_key(tmp_path) -> None:
 
 
 def test_checked_in_urdf_is_the_generated_one() -> None:
-    assert repo_urdf_path().read_text(encoding="utf-8") == urdf_text(SimModel.from_yaml()), (
+    checked_in = Path(__file__).parents[1] / "urdf" / "omnicrawler.urdf"
+    assert checked_in.read_text(encoding="utf-8") == urdf_text(SimModel.from_yaml()), (
         "urdf/omnicrawler.urdf is stale: python -m crawler_sim_bridge.urdf -o urdf/omnicrawler.urdf"
     )
 

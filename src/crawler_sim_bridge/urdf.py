@@ -26,6 +26,7 @@ import math
 import sys
 from pathlib import Path
 
+from crawler_model.config import config_dir
 from crawler_sim_bridge.model import SimModel
 
 ROBOT_NAME = "omnicrawler"
@@ -240,9 +241,10 @@ def urdf_text(model: SimModel) -> str:
     return "".join(parts)
 
 
-def repo_urdf_path() -> Path:
-    """``urdf/omnicrawler.urdf`` of the source tree."""
-    return Path(__file__).resolve().parents[2] / "urdf" / f"{ROBOT_NAME}.urdf"
+def urdf_path() -> Path:
+    """The shipped ``urdf/omnicrawler.urdf``, beside the configuration directory (installed:
+    ``share/omnicrawler/urdf``; in the source tree: ``urdf/``)."""
+    return config_dir().parent / "urdf" / f"{ROBOT_NAME}.urdf"
 
 
 def main(argv: list[str] | None = None) -> int:
