@@ -23,8 +23,8 @@ $(STAMP): setup.cfg pyproject.toml
 	touch $(STAMP)
 
 # The paper's headline in sim (docs/bringup.md, "make demo"): springs designed for μ 0.7 hold
-# the robot at μ 0.7 and slip at 0.55; SEA torque control scheduled for μ 0.55 holds and climbs
-# 0.5 m at 0.1 m/s. Plots and rosbag2 (MCAP) bags of each run go to out/.
+# the robot at μ 0.7 and slip at 0.55; SEA torque control clamping online for design μ 0.55
+# (from the robot's own joint states and IMU) holds and climbs 0.5 m at 0.1 m/s. Plots and rosbag2 (MCAP) bags of each run go to out/.
 DEMO_RUN := $(BIN)/omnicrawler run --speed 0.1 --settle 0.5
 demo: $(STAMP)
 	mkdir -p out
@@ -38,8 +38,8 @@ demo: $(STAMP)
 	@echo "== the same robot at mu 0.55 (glossy)"
 	$(DEMO_RUN) --scenario vertical_glossy --sea off --duration 2.5 \
 	  --plot out/springs_mu055.png --log out/bag_springs_mu055
-	@echo "== SEAs at J2/J3, torque control scheduled for mu 0.55"
-	$(DEMO_RUN) --scenario vertical_glossy --sea on --duration 5.7 \
+	@echo "== SEAs at J2/J3, torque control clamping online for design mu 0.55"
+	$(DEMO_RUN) --scenario vertical_glossy --sea on --design-mu 0.55 --duration 5.7 \
 	  --plot out/sea_mu055.png --log out/bag_sea_mu055
 
 lint: $(STAMP)

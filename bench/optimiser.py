@@ -4,6 +4,9 @@
 
 solve_ms: one `solve` (median of repeats), sweep_1000_s: a 40 × 25 (D, μ) sweep, diagnose_ms:
 one infeasible `solve` including the bisections behind its message. Targets: < 5 ms, < 3 s.
+online_solve_ms / online_solve_p95_ms / online_new_pipe_ms: one re-solve of the online SEA
+clamping (`crawler_model.statics.solve_sea`, J1/J4 given, no diagnosis) with the pipe's LP
+cached (median, 95th percentile) and for a pipe not seen before (median). Target: ≤ 2 ms.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import numpy as np
 import scipy
 
 from crawler_model.config import RobotParams
-from crawler_model.statics import PipeCase, solve
+from crawler_model.statics import PipeCase, solve, solve_sea
 from crawler_model.sweep import sweep
 
 
@@ -30,6 +33,25 @@ def _median_ms(fn: Callable[[], object], repeats: int) -> float:
         fn()
         times.append(time.perf_counter() - start)
     return 1e3 * statistics.median(times)
+
+
+def _online(params: RobotParams) -> dict[str, float]:
+    springs = (0.1245, 0.1236)
+    cached, fresh = [], []
+    for k in range(400):
+        case = PipeCase(0.075, 0.458, 90.0 - 0.1 * (k % 3))
+        start = time.perf_counter()
+        solve_sea(params, case, springs, 0.9, diagnose=False)
+        cached.append(time.perf_counter() - start)
+        case = PipeCase(0.07 + 1e-5 * k, 0.458, 89.0)
+        start = time.perf_counter()
+        solve_sea(params, case, springs, 0.9, diagnose=False)
+        fresh.append(time.perf_counter() - start)
+    return {
+        "online_solve_ms": round(1e3 * statistics.median(cached), 3),
+        "online_solve_p95_ms": round(1e3 * float(np.percentile(cached, 95)), 3),
+        "online_new_pipe_ms": round(1e3 * statistics.median(fresh), 3),
+    }
 
 
 def main() -> None:
@@ -53,6 +75,7 @@ def main() -> None:
     low_mu = PipeCase(0.075, 0.03)
     out["diagnose_ms"] = round(_median_ms(lambda: solve(params, low_mu), 10), 1)
     out["diagnose_message"] = solve(params, low_mu).message
+    out.update(_online(params))
     print(json.dumps(out))
 
 

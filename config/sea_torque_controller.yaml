@@ -13,7 +13,14 @@ sea_torque_controller:
     i_limit_nm: 0.3
     max_output_rate_nm_per_s: 200.0
     state_timeout_s: 0.05
-    setpoint_source: topic        # or "schedule": from the statics optimiser below
+    setpoint_source: topic        # or "schedule" (the statics optimiser below) or "online"
+    # online (crawler_control/clamping.py): tau2, tau3 re-solved from the J1/J4 spring torques,
+    # joint angles (pipe diameter) and the IMU (incline, roll), sized for design_mu / margin.
+    design_mu: 0.55               # the glossy lining: the least friction the robot must climb on
+    margin: 1.2
+    online:
+      period_s: 0.04              # 25 Hz
+      rate_nm_per_s: 0.5
     schedule:
       diameter_m: 0.075
       mu: 0.7

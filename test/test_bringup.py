@@ -13,11 +13,11 @@ from rosbags.typesys import Stores, get_typestore
 
 from crawler_bringup.plan import RunOptions, plan_run
 from crawler_bringup.run import execute
-from crawler_control.sea_control import scheduled_setpoints
 from crawler_model.config import RobotParams
 from crawler_model.design import load_run, plant_joints, spring_joints
 from crawler_model.geometry import windup_deg
 from crawler_model.scenario import load_scenario
+from crawler_model.statics import SEA_HEADROOM, PipeCase, solve_sea
 from crawler_msgs_py.names import ALL_JOINTS, PASSIVE_JOINTS, Topics
 
 RATE = {"physics_hz": 240.0, "rate_hz": 240.0}
@@ -28,12 +28,23 @@ RUN = load_run()
 def test_plan_for_the_headline_pipe():
     on = plan_run(RunOptions("vertical_glossy", sea="on"))
     off = plan_run(RunOptions("vertical_glossy", sea="off"))
-    sched = RUN.sea_schedule
-    expected = scheduled_setpoints(PARAMS, 0.075, 0.55, 90.0, 0.0, sched.margin, sched.model).effort
-    assert on.sea_model == sched.model and np.allclose(on.sea_setpoints_nm, expected)
+    online = RUN.sea_online
+    # the design case: the robot's own J1/J4 springs given, J2/J3 for design_mu / margin
+    springs = spring_joints(PARAMS, RUN.springs, 0.075)
+    design = solve_sea(
+        PARAMS,
+        PipeCase(0.075, online.design_mu / online.margin),
+        (springs["j1"]["preload_nm"], springs["j4"]["preload_nm"]),
+        SEA_HEADROOM * PARAMS.joint_torque_limit_nm,
+    )
+    assert on.sea_model == "freebody"
+    assert np.allclose(on.sea_setpoints_nm, design.torque_nm[1:3])
     sea = on.params["sea_torque_controller"]
-    assert sea["setpoint_source"] == "schedule" and sea["schedule.mu"] == 0.55
-    assert sea["schedule.incline_deg"] == pytest.approx(90.0)
+    assert sea == {"setpoint_source": "online", "design_mu": 0.55, "margin": online.margin}
+    # --design-mu sets the assumed friction only; --mu the pipe's true one only
+    other = plan_run(RunOptions("vertical_glossy", sea="on", design_mu=0.7, mu=0.9))
+    assert other.params["sea_torque_controller"]["design_mu"] == 0.7 and other.pipe.mu == 0.9
+    assert max(other.sea_setpoints_nm) < max(on.sea_setpoints_nm)
     assert on.params["roll_alignment"]["pipe_axis"] == pytest.approx([0.0, 0.0, 1.0])
     assert off.sea_model is None and "sea_torque_controller" not in off.params
     scenario = load_scenario("vertical_glossy")
@@ -97,7 +108,7 @@ def test_spring_only_robot_holds_at_07_and_slips_at_055(mu, holds):
 
 
 @pytest.mark.ros
-def test_seas_scheduled_for_055_hold_and_climb_half_a_metre_and_the_bag_reads_back(tmp_path):
+def test_seas_clamping_online_for_055_hold_and_climb_half_a_metre_and_the_bag_reads_back(tmp_path):
     bag = tmp_path / "bag"
     result = execute(
         RunOptions("vertical_glossy", duration_s=5.7, settle_s=0.5, sea="on", log_dir=bag, **RATE)
@@ -117,7 +128,8 @@ def test_seas_scheduled_for_055_hold_and_climb_half_a_metre_and_the_bag_reads_ba
     cycles = round(5.7 * 240)
     assert counts[Topics.JOINT_STATES] == cycles + 1  # the start state and one per cycle
     assert counts[Topics.MODULE_COMMANDS] == counts[Topics.SEA_COMMANDS] == cycles + 1
-    assert counts[Topics.SEA_SETPOINTS] == 1 and counts[Topics.E_STOP] == 1
+    # the online setpoints: one per re-solve (20 Hz) and the first with the first joint state
+    assert counts[Topics.SEA_SETPOINTS] >= 5.7 * 20 and counts[Topics.E_STOP] == 1
     typestore = get_typestore(Stores.ROS2_JAZZY)
     read: dict[str, int] = {}
     setpoint = None
@@ -131,7 +143,8 @@ def test_seas_scheduled_for_055_hold_and_climb_half_a_metre_and_the_bag_reads_ba
                 assert list(msg.name) == list(ALL_JOINTS)
             assert stamp_ns <= math.ceil(5.7e9)  # stamped with sim time
     assert read == counts
-    assert setpoint == pytest.approx(r["sea_setpoints_nm"], abs=1e-6)
+    # estimated from the robot's own state, they agree with the plan's design case in this pipe
+    assert setpoint == pytest.approx(r["sea_setpoints_nm"], abs=0.01)
 
 
 @pytest.mark.ros

@@ -164,3 +164,13 @@ def test_zero_torque_joints_are_flagged_as_not_a_design(capsys, model, warned):
     assert cli.main(["stiffness", "--diameter", "0.075", "--mu", "0.7", "--model", model]) == 0
     out = capsys.readouterr().out
     assert ("note: J1, J4 need no torque" in out) is warned
+
+
+def test_wide_pipe_gives_a_torque_design_not_a_zero_torque_jam(capsys):
+    """Ø100 mm, μ 0.7: without the grip condition the LP jams the chain at zero torque with
+    opposed crawler forces; with it every module grips and the torques are not all zero."""
+    code, out, _ = run(capsys, "--diameter", "0.1", "--mu", "0.7", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["feasible"] is True
+    assert sum(data["torque_nm"]) > 0.01
+    assert min(data["friction_n"]) >= 0 and min(data["normal_n"]) >= 0.5

@@ -31,7 +31,7 @@ from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger
 
-from crawler_control.module_sync import MODULE_SYNC_SPECS
+from crawler_control.module_sync_node import NODE_SPECS as MODULE_SYNC_NODE_SPECS
 from crawler_control.module_sync_node import ModuleSyncNode
 from crawler_control.roll_alignment import ROLL_ALIGNMENT_SPECS
 from crawler_control.roll_alignment_node import RollAlignmentNode
@@ -296,7 +296,7 @@ WIRING = {
     TeleopNode: ({Topics.BODY_COMMAND, Topics.E_STOP}, {Topics.JOY}),
     ModuleSyncNode: (
         {Topics.MODULE_COMMANDS},
-        {Topics.JOINT_STATES, Topics.BODY_COMMAND, Topics.ROLL_COMMAND, Topics.E_STOP},
+        {Topics.JOINT_STATES, Topics.BODY_COMMAND, Topics.ROLL_COMMAND, Topics.E_STOP, Topics.IMU},
     ),
     RollAlignmentNode: ({Topics.ROLL_COMMAND}, {Topics.IMU, Topics.ROLL_TARGET}),
     SeaTorqueControllerNode: (
@@ -354,7 +354,7 @@ def test_topics_are_wired_with_the_contract_types_and_qos(make, cls):
         ("teleop.yaml", TELEOP_SPECS),
         ("teleop_xbox.yaml", TELEOP_SPECS),
         ("teleop_ps.yaml", TELEOP_SPECS),
-        ("module_sync.yaml", MODULE_SYNC_SPECS),
+        ("module_sync.yaml", MODULE_SYNC_NODE_SPECS),
         ("roll_alignment.yaml", ROLL_ALIGNMENT_SPECS),
         ("sea_torque_controller.yaml", SEA_SPECS),
     ],
@@ -389,7 +389,7 @@ def yaml_parameters(*filenames):
     ("filenames", "specs", "left_out"),
     [
         (["teleop.yaml", "teleop_xbox.yaml"], TELEOP_SPECS, set()),
-        (["module_sync.yaml"], MODULE_SYNC_SPECS, set()),
+        (["module_sync.yaml"], MODULE_SYNC_NODE_SPECS, set()),
         (["roll_alignment.yaml"], ROLL_ALIGNMENT_SPECS, set()),
         (["sea_torque_controller.yaml"], SEA_SPECS, SEA_HARDWARE),
     ],
@@ -406,7 +406,7 @@ def test_yaml_holds_every_parameter_at_its_default(filenames, specs, left_out):
     ("node", "specs"),
     [
         ("teleop", TELEOP_SPECS),
-        ("module_sync", MODULE_SYNC_SPECS),
+        ("module_sync", MODULE_SYNC_NODE_SPECS),
         ("roll_alignment", ROLL_ALIGNMENT_SPECS),
         ("sea_torque_controller", SEA_SPECS),
     ],

@@ -126,13 +126,18 @@ def test_warnings_and_errors_from_diagnostics_become_faults_once():
         (["--joy-script", "no/such/script.yaml"], "cannot read joy script"),
         (["--log", "."], "exists; a bag is never overwritten"),
         (["--sea", "off", "--backend", "can"], "simulated backends only"),
-        (["--mu", "0.05", "--duration", "0.1"], "needs μ ≥"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(argv, needle, capsys):
     assert main(["run", *argv]) == 2
     err = capsys.readouterr().err
     assert needle in err and err.count("\n") == 1
+
+
+def test_a_design_case_no_sea_torque_can_hold_is_refused_before_starting(capsys):
+    assert main(["run", "--design-mu", "0.1", "--duration", "0.1"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "infeasible: " in err and "needs μ ≥" in err
 
 
 def _run(args, **kwargs):

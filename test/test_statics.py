@@ -268,7 +268,10 @@ def test_paper_lp_does_not_reproduce_published_torques(params):
 def test_sign_convention_is_the_preload_sense(params):
     # Level pipe, module 2 at the bottom: J1/J4 must lift the cantilevered end modules onto
     # wall A (the top) and J2/J3 spread the zig-zag: all positive even when either sign is free.
-    level = statics.solve(params, PipeCase(0.075, 0.7, incline_deg=0.0), preload_only=False)
+    # (The bare model: the grip condition's minimum normal force would add to the cantilever.)
+    level = statics.solve(
+        params, PipeCase(0.075, 0.7, incline_deg=0.0), preload_only=False, min_normal_n=0.0
+    )
     cantilever = params.module_mass_kg * params.gravity_mps2 * params.module_length_m / 2
     assert level.torque_nm[0] == pytest.approx(cantilever, rel=1e-6)
     assert level.torque_nm[3] == pytest.approx(cantilever, rel=1e-6)
@@ -340,6 +343,49 @@ def test_weak_drive_motors_are_reported(params):
 
 
 # -------------------------------------------------------------------------------- stiffness
+
+
+@pytest.mark.parametrize("model", statics.MODELS)
+def test_grip_condition_every_module_grips_and_no_crawler_fights_the_weight(params, model):
+    r = statics.solve(params, PipeCase(0.075, 0.7), model)
+    assert min(r.normal_n) >= statics.MIN_NORMAL_N - 1e-9 and min(r.friction_n) >= -1e-9
+
+
+def test_grip_condition_rules_out_the_zero_torque_jam(params):
+    # Ø100 mm: the bare LP "holds" the chain with no torque at all, jammed by opposed crawler
+    # forces (module 2 pushing down, module 3 up) that synchronised drives never deliver.
+    bare = statics.solve(params, PipeCase(0.1, 0.7), min_normal_n=0.0)
+    assert max(bare.torque_nm) == 0.0 and min(bare.friction_n) < -1.0
+    grip = statics.solve(params, PipeCase(0.1, 0.7))
+    assert sum(grip.torque_nm) > 0.01 and min(grip.friction_n) >= -1e-9
+    assert min(grip.normal_n) >= statics.MIN_NORMAL_N - 1e-9
+    with pytest.raises(ValueError, match="min_normal_n"):
+        statics.solve(params, PipeCase(0.1, 0.7), min_normal_n=-1.0)
+
+
+@pytest.mark.parametrize(
+    ("diameter", "mu", "incline"), [(0.075, 0.55, 90.0), (0.075, 0.7, 45.0), (0.1, 0.7, 90.0)]
+)
+def test_solve_sea_keeps_the_given_springs_and_balances(params, diameter, mu, incline):
+    springs = (0.12, 0.13)
+    r = statics.solve_sea(params, PipeCase(diameter, mu, incline), springs, 0.9)
+    assert r.feasible and r.torque_nm[0::3] == pytest.approx(springs)
+    assert min(r.torque_nm[1:3]) >= 0.0 and max(r.torque_nm[1:3]) <= 0.9
+    assert r.residual < 1e-9 and min(r.normal_n) >= statics.MIN_NORMAL_N - 1e-9
+    # the four torques hold the chain at μ (the model's own check, any force split)
+    assert statics.holding_mu(params, diameter, r.torque_nm, incline_deg=incline) <= mu + 1e-3
+    # the optimum of all four torques is no solution for these springs in general
+    free = statics.solve(params, PipeCase(diameter, mu, incline))
+    assert free.torque_nm[0::3] != pytest.approx(springs)
+
+
+def test_solve_sea_infeasible_names_the_reason(params):
+    r = statics.solve_sea(params, PipeCase(0.075, 0.08), (0.12, 0.12), 0.9)
+    assert not r.feasible and r.message.startswith("infeasible: needs μ ≥")
+    fast = statics.solve_sea(params, PipeCase(0.075, 0.08), (0.12, 0.12), 0.9, diagnose=False)
+    assert fast.message == "infeasible"
+    with pytest.raises(ValueError, match="torque_bound_nm"):
+        statics.solve_sea(params, PipeCase(0.075, 0.7), (0.12, 0.12), 0.0)
 
 
 @pytest.mark.parametrize("joint", range(4))

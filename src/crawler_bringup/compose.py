@@ -179,8 +179,9 @@ class Bringup:
 
     def wait_for_discovery(self, timeout_s: float = 10.0) -> bool:
         """Spin until the nodes see each other, then until the inputs of the start have arrived
-        (the crawl command at module_sync, the SEA schedule at the recorder, the roll target at
-        roll_alignment), so that every run starts alike. False on timeout."""
+        (the crawl command at module_sync, the SEA schedule at the recorder — online setpoints
+        come with the first joint state —, the roll target at roll_alignment), so that every run
+        starts alike. False on timeout."""
 
         deadline = time.monotonic() + timeout_s
         while not self._ready():
@@ -190,7 +191,11 @@ class Bringup:
         speed = self.commander.speed_mps if self.commander.publish_command() else None
         checks = [
             lambda: speed is None or self.module_sync.core.references(0.0)[0] == speed,
-            lambda: self.sea is None or self.tracking.setpoint_nm is not None,
+            lambda: (
+                self.sea is None
+                or self.sea.params["setpoint_source"] == "online"
+                or self.tracking.setpoint_nm is not None
+            ),
             lambda: (
                 self.opts.roll_target_deg is None
                 or self.roll_alignment.core.phase is Phase.ALIGNING

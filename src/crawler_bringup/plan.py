@@ -1,6 +1,6 @@
 """The plan of a run (pure): what ``omnicrawler run`` and the launch file derive from the
-options, the scenario and ``config/run.yaml`` — the SEA schedule, the load shares, the roll
-alignment's pipe axis — as parameter overrides per node."""
+options, the scenario and ``config/run.yaml`` — the online SEA clamping (and its design-case
+check), the load shares, the roll alignment's pipe axis — as parameter overrides per node."""
 
 from __future__ import annotations
 
@@ -12,10 +12,22 @@ import numpy as np
 
 from crawler_model import statics
 from crawler_model.config import RobotParams
-from crawler_model.design import Pipe, RunConfig, load_run, solve
+from crawler_model.design import (
+    Pipe,
+    RunConfig,
+    clamping_case,
+    load_run,
+    solve,
+    spring_torques_nm,
+)
 from crawler_model.scenario import load_scenario
 
 SEA_MODES = ("on", "off")
+
+
+class InfeasibleError(ValueError):
+    """No J2/J3 torque within the SEA limit holds the robot in the design case; the message
+    starts with "infeasible:" and gives the model's reason."""
 
 
 @dataclass(frozen=True)
@@ -38,6 +50,7 @@ class RunOptions:
     log_dir: Path | None = None
     can_log: Path | None = None
     settle_s: float = 0.0
+    design_mu: float | None = None  # None: run.yaml's sea_online.design_mu
 
 
 @dataclass(frozen=True)
@@ -45,7 +58,8 @@ class RunPlan:
     """What the bringup derives from the options, the scenario and ``config/run.yaml`` (pure).
 
     ``params``: parameter overrides per node name (on top of the node's YAML);
-    ``sea_model`` / ``sea_setpoints_nm``: the schedule (None with ``--sea off``);
+    ``sea_model`` / ``sea_setpoints_nm``: the statics model and the J2/J3 clamping of the
+    design case (the online setpoints' start; None with ``--sea off``);
     ``load_share``: module_sync's load share (the statics normal forces of the clamping case).
     """
 
@@ -60,8 +74,10 @@ class RunPlan:
 def plan_run(opts: RunOptions, config: RunConfig | None = None) -> RunPlan:
     """The plan of a run. ``config`` is the ``run`` section of ``config/run.yaml`` (a
     `RunConfig` or its mapping, validated; default: that file). Raises ValueError for a bad
-    ``config``, an infeasible schedule, or ``--sea off`` on the real bus. (The simulated
-    robot's springs are the sim backend's: `crawler_model.design`.)"""
+    ``config`` or ``--sea off`` on the real bus, and `InfeasibleError` where no J2/J3 torque
+    within the SEA limit holds the design case (the scenario's pipe at design_mu / margin with
+    the robot's J1/J4 springs). (The simulated robot's springs are the sim backend's:
+    `crawler_model.design`.)"""
     cfg = load_run() if config is None else config
     robot = RobotParams.from_yaml()
     scenario = load_scenario(opts.scenario)
@@ -69,20 +85,26 @@ def plan_run(opts: RunOptions, config: RunConfig | None = None) -> RunPlan:
     simulated = opts.backend != "can"
     if opts.sea == "off" and not simulated:
         raise ValueError("--sea off swaps the SEAs for springs: simulated backends only")
-    springs, schedule = cfg.springs, cfg.sea_schedule
-    case = statics.PipeCase(pipe.diameter_m, pipe.mu, pipe.incline_deg, pipe.roll_deg)
+    springs, online = cfg.springs, cfg.sea_online
+    design_mu = online.design_mu if opts.design_mu is None else opts.design_mu
     if opts.sea == "on":
-        result, sea_model = solve(
-            robot, case, schedule.model, schedule.fallback_model, schedule.margin
-        )
-        setpoints = (float(result.torque_nm[1]), float(result.torque_nm[2]))
-        share_case = case
-        share_model = sea_model
+        try:
+            shared = clamping_case(
+                robot,
+                pipe,
+                spring_torques_nm(robot, cfg, scenario),
+                design_mu,
+                online.margin,
+            )
+        except ValueError as exc:
+            raise InfeasibleError(str(exc)) from None
+        sea_model: str | None = shared.model
+        torques = shared.torque_nm or (0.0,) * 4
+        setpoints: tuple[float, float] | None = (float(torques[1]), float(torques[2]))
     else:
         sea_model, setpoints = None, None
         share_case = statics.PipeCase(pipe.diameter_m, springs.mu, pipe.incline_deg, pipe.roll_deg)
-        share_model = springs.model
-    shared, _ = solve(robot, share_case, share_model, schedule.fallback_model)
+        shared, _ = solve(robot, share_case, springs.model, cfg.sea_schedule.fallback_model)
     normal = np.asarray(shared.normal_n, dtype=float)
     share = tuple(float(v) for v in (normal / normal.max() if normal.max() > 0 else normal + 1))
     params: dict[str, dict[str, Any]] = {
@@ -94,15 +116,9 @@ def plan_run(opts: RunOptions, config: RunConfig | None = None) -> RunPlan:
         "roll_alignment": {"pipe_axis": list(pipe.axis)},
     }
     if opts.sea == "on":
-        params["sea_torque_controller"] = {
-            "setpoint_source": "schedule",
-            "schedule.diameter_m": pipe.diameter_m,
-            "schedule.mu": pipe.mu,
-            "schedule.incline_deg": pipe.incline_deg,
-            "schedule.roll_deg": pipe.roll_deg,
-            "schedule.margin": schedule.margin,
-            "schedule.model": sea_model,
-        }
+        clamp = {"design_mu": design_mu, "margin": online.margin}
+        params["sea_torque_controller"] = {"setpoint_source": "online", **clamp}
+        params["module_sync"].update({"load.source": "online", **clamp})
     return RunPlan(
         pipe,
         params,

@@ -26,7 +26,7 @@ from crawler_bringup.compose import Bringup
 from crawler_bringup.errors import UsageError
 from crawler_bringup.joy_script import JoyScriptError, load_joy_script
 from crawler_bringup.monitor import ClimbMonitor, TorqueTracking, verdict
-from crawler_bringup.plan import SEA_MODES, RunOptions, plan_run
+from crawler_bringup.plan import SEA_MODES, InfeasibleError, RunOptions, plan_run
 from crawler_bringup.plots import plot_climb
 from crawler_bringup.progress import ProgressBar
 from crawler_model.scenario import ScenarioError, load_scenario
@@ -34,6 +34,7 @@ from crawler_msgs_py.backend import BACKENDS
 from crawler_sim_bridge.stdio import stdout_to_stderr
 
 EXIT_OK, EXIT_BACKEND, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_INFEASIBLE = 1  # the design case cannot be held: refused before starting
 
 
 def _scenario(text: str) -> str:
@@ -53,6 +54,13 @@ def _non_negative(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not (math.isfinite(value) and value >= 0.0):
         raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return value
+
+
+def _positive(text: str) -> float:
+    value = _non_negative(text)
+    if value == 0.0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
     return value
 
 
@@ -142,7 +150,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--rate", type=_non_negative, help="state publish / control rate, Hz (bridge default)"
     )
     parser.add_argument("--physics-hz", type=_non_negative, help="physics rate, Hz (sim)")
-    parser.add_argument("--mu", type=_non_negative, help="override the scenario's friction (sim)")
+    parser.add_argument(
+        "--mu", type=_non_negative, help="override the pipe's true friction (sim; not the SEAs')"
+    )
+    parser.add_argument(
+        "--design-mu",
+        type=_positive,
+        metavar="MU",
+        help="friction the SEA clamping is sized for (default: config/run.yaml sea_online)",
+    )
     parser.add_argument("--gui", action="store_true", help="open the pybullet GUI (sim)")
     parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     parser.add_argument("--plot", type=Path, metavar="PNG", help="write the climb plot here")
@@ -179,6 +195,7 @@ def options_from_args(args: argparse.Namespace) -> RunOptions:
         args.log,
         args.can_log,
         args.settle,
+        args.design_mu,
     )
 
 
@@ -228,7 +245,7 @@ def _execute(
     try:
         plan = plan_run(opts)
         bringup = Bringup(opts, plan)
-    except UsageError:
+    except (UsageError, InfeasibleError):
         raise
     except ValueError as exc:  # parameters the nodes or the backend rejected, an infeasible plan
         raise _usage_error(str(exc)) from None
@@ -310,8 +327,9 @@ def _human(report: dict[str, Any]) -> str:
 
 
 def handler(args: argparse.Namespace) -> int:
-    """``omnicrawler run``: returns 0 (ran), 1 (the backend failed to start), 130 (interrupted);
-    bad arguments raise UsageError (exit 2)."""
+    """``omnicrawler run``: returns 0 (ran), 1 (the backend failed to start, or the design case
+    is infeasible: one line "infeasible: ..."), 130 (interrupted); bad arguments raise
+    UsageError (exit 2)."""
     opts = options_from_args(args)
     progress = ProgressBar(opts.duration_s)
     try:
@@ -323,6 +341,9 @@ def handler(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_BACKEND
+    except InfeasibleError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_INFEASIBLE
     finally:
         progress.finish()
     report = result.report

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -329,6 +329,12 @@ class TractionMonitor:
         return self.active.copy()
 
 
+def weight_feedforward_n(robot: RobotParams, fraction: float, incline_deg: float) -> float:
+    """The drives' weight feed-forward ``load_n`` (N): ``fraction`` × the robot's weight along a
+    pipe at ``incline_deg`` (90 = vertical, module 1 up)."""
+    return fraction * robot.total_weight_n * math.sin(math.radians(incline_deg))
+
+
 @dataclass(frozen=True)
 class ModuleSyncConfig:
     """Everything :class:`ModuleSync` needs (SI units). Build it with :meth:`from_params`.
@@ -363,7 +369,6 @@ class ModuleSyncConfig:
         motors' no-load speeds) and the weight for the feed-forward ``load_n`` (N). Raises
         ValueError for an unknown, bad or inconsistent value."""
         v = resolve(MODULE_SYNC_SPECS, values)
-        along = math.sin(math.radians(v["load.incline_deg"]))
         return cls(
             sprocket_radius_m=robot.sprocket_radius_m,
             module_diameter_m=robot.module_diameter_m,
@@ -376,7 +381,9 @@ class ModuleSyncConfig:
             slip=from_fields(SlipConfig, v, "slip."),
             max_drive_speed_radps=robot.drive_no_load_speed_radps,
             max_roll_speed_radps=robot.roll_no_load_speed_radps,
-            load_n=v["load.feedforward_fraction"] * robot.total_weight_n * along,
+            load_n=weight_feedforward_n(
+                robot, v["load.feedforward_fraction"], v["load.incline_deg"]
+            ),
             load_share=tuple(v["load.share"]),  # type: ignore[arg-type]  (length checked by __post_init__)
             cmd_timeout_s=v["cmd_timeout_s"],
             state_timeout_s=v["state_timeout_s"],
@@ -430,6 +437,11 @@ class ModuleSync:
         self._drive.gains = config.drive
         self._roll.gains = config.roll
         self._traction.config = config.slip
+
+    def set_load(self, load_n: float, share: tuple[float, float, float]) -> None:
+        """New weight feed-forward (N) and load shares (e.g. from the online clamping). Raises
+        ValueError for bad shares (the previous ones stay)."""
+        self.config = replace(self.config, load_n=load_n, load_share=share)
 
     def set_body_command(self, cmd: BodyCommand, now_s: float) -> None:
         """Latest body command (crawl m/s, roll rad/s) received at ``now_s``."""

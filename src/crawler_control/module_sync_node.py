@@ -7,7 +7,12 @@ per joint-state sample (so a lockstep bridge always gets its answer), the hold i
 hold once when joint states go silent.
 Robot geometry (sprocket radius, module diameter, weight) and the speed limits (the drive and
 roll motors' no-load speeds) come from ``config/robot.yaml``; the parameters are
-:data:`crawler_control.module_sync.MODULE_SYNC_SPECS`.
+:data:`crawler_control.module_sync.MODULE_SYNC_SPECS`, ``load.source`` and the online
+clamping's `crawler_control.clamping.CLAMPING_SPECS`. With ``load.source: online`` the weight
+feed-forward's incline and the load shares come from the same online clamping solution as the
+sea_torque_controller's setpoints (the same pure core on the same ``joint_states`` and ``imu``,
+the same ``design_mu`` / ``margin``), after every re-solve; ``load.incline_deg`` and
+``load.share`` are then only the start values.
 """
 
 from __future__ import annotations
@@ -15,12 +20,37 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from crawler_control.clamping import CLAMPING_SPECS, ClampingConfig, ClampingScheduler
 from crawler_control.controller_node import ControllerNode
-from crawler_control.module_sync import MODULE_SYNC_SPECS, ModuleSync, ModuleSyncConfig
+from crawler_control.module_sync import (
+    MODULE_SYNC_SPECS,
+    ModuleSync,
+    ModuleSyncConfig,
+    weight_feedforward_n,
+)
 from crawler_control.node_runtime import spin_node
 from crawler_model.params import ParamSpec
-from crawler_msgs_py.messages import BodyCommand, Diagnostic, Level, ModuleCommand, RobotState
+from crawler_msgs_py.messages import (
+    BodyCommand,
+    Diagnostic,
+    ImuState,
+    Level,
+    ModuleCommand,
+    RobotState,
+)
 from crawler_msgs_py.names import Topics
+
+LOAD_SOURCES = ("params", "online")
+LOAD_SOURCE = ParamSpec(
+    "load.source",
+    "params",
+    "params: load.incline_deg / load.share; online: from the online clamping solution "
+    "(joint_states, imu, design_mu / margin), as sea_torque_controller's setpoints",
+    choices=LOAD_SOURCES,
+)
+#: The node's parameter table: the core's, ``load.source`` and the online clamping's.
+NODE_SPECS = (*MODULE_SYNC_SPECS, LOAD_SOURCE, *CLAMPING_SPECS)
+_SYNC_NAMES = frozenset(spec.name for spec in MODULE_SYNC_SPECS)
 
 
 class ModuleSyncNode(ControllerNode):
@@ -28,7 +58,10 @@ class ModuleSyncNode(ControllerNode):
 
     def __init__(self, *, node_name: str = "module_sync", **node_kwargs: Any) -> None:
         super().__init__(node_name, **node_kwargs)
-        self.core = ModuleSync(self.config)
+        sync_config, clamping = self.config
+        self.core = ModuleSync(sync_config)
+        self.clamping = ClampingScheduler(self.robot, clamping)
+        self._imu: ImuState | None = None
         self._pub = self.publisher(Topics.MODULE_COMMANDS)
         self.subscribe(
             {
@@ -36,23 +69,29 @@ class ModuleSyncNode(ControllerNode):
                 Topics.BODY_COMMAND: self._on_cmd,
                 Topics.ROLL_COMMAND: self._on_roll,
                 Topics.E_STOP: self._on_e_stop,
+                Topics.IMU: self._on_imu,
             }
         )
         self.commands_sent = 0
         self.start_watchdog(
-            self.config.state_timeout_s / 2.0,
+            sync_config.state_timeout_s / 2.0,
             self._publish,
             "joint_states silent: holding",
         )
 
     def parameter_specs(self) -> Sequence[ParamSpec]:
-        return MODULE_SYNC_SPECS
+        return NODE_SPECS
 
-    def make_config(self, values: dict[str, Any]) -> ModuleSyncConfig:
-        return ModuleSyncConfig.from_params(values, self.robot)
+    def make_config(self, values: dict[str, Any]) -> tuple[ModuleSyncConfig, ClampingConfig]:
+        sync = {k: v for k, v in values.items() if k in _SYNC_NAMES}
+        return (
+            ModuleSyncConfig.from_params(sync, self.robot),
+            ClampingConfig.from_params(values, self.robot.joint_torque_limit_nm),
+        )
 
-    def apply_config(self, config: ModuleSyncConfig) -> None:
-        self.core.reconfigure(config)
+    def apply_config(self, config: tuple[ModuleSyncConfig, ClampingConfig]) -> None:
+        self.core.reconfigure(config[0])
+        self.clamping.reconfigure(config[1])
 
     def diagnostics(self) -> list[Diagnostic]:
         st = self.core.status
@@ -82,10 +121,27 @@ class ModuleSyncNode(ControllerNode):
         state = self.accept(Topics.JOINT_STATES, lambda: RobotState.from_msg(msg))
         if state is None:
             return
+        if self.params["load.source"] == "online" and self._imu is not None:
+            self._online_load(state, self._imu)
         out = self.core.update(state, self.now_s())
         if self.core.status.safe_reason is not None:
             self.warn(f"holding: {self.core.status.safe_reason}")
         self._publish(out, state.stamp_s)
+
+    def _online_load(self, state: RobotState, imu: ImuState) -> None:
+        """The feed-forward incline and the shares of the online clamping solution."""
+        solved = self.clamping.solved_s
+        self.clamping.update(state, imu, self.now_s())
+        load = self.clamping.load()
+        if load is not None and self.clamping.solved_s != solved:
+            incline, share = load
+            fraction = self.params["load.feedforward_fraction"]
+            self.core.set_load(weight_feedforward_n(self.robot, fraction, incline), share)
+
+    def _on_imu(self, msg: Any) -> None:
+        imu = self.accept(Topics.IMU, lambda: ImuState.from_msg(msg))
+        if imu is not None:
+            self._imu = imu
 
     def _on_cmd(self, msg: Any) -> None:
         self.accept(

@@ -26,7 +26,8 @@ e-stop and stale states are not latched: control resumes bumplessly, the referen
 from the measured torque).
 
 The setpoint scheduler (:func:`scheduled_setpoints`) takes τ2, τ3 from the statics optimiser
-for the pipe at hand (diameter, μ, incline, roll, margin).
+for a given pipe (diameter, μ, incline, roll, margin); the online source
+(`crawler_control.clamping`) solves them from the robot's own state.
 
 :func:`sea_specs` is the sea_torque_controller node's parameter table (the hardware defaults
 from the robot, the others those of ``config/sea_torque_controller.yaml``);
@@ -41,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from crawler_control.clamping import CLAMPING_SPECS
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec, from_fields, resolve
 from crawler_model.statics import MODELS, PipeCase, solve
@@ -49,7 +51,7 @@ from crawler_msgs_py.names import ALL_JOINTS, SEA_JOINTS, SEA_MOTORS
 
 _MOTOR = [ALL_JOINTS.index(m) for m in SEA_MOTORS]  # RobotState indices, J2 then J3
 _JOINT = [ALL_JOINTS.index(j) for j in SEA_JOINTS]
-SOURCES = ("topic", "schedule")
+SOURCES = ("topic", "schedule", "online")
 #: The controller trips on spring travel a little before the mechanical end stop.
 DEFLECTION_TRIP_FRACTION = 0.9
 
@@ -115,9 +117,11 @@ def sea_specs(robot: RobotParams) -> tuple[ParamSpec, ...]:
         ParamSpec(
             "setpoint_source",
             "topic",
-            "topic: setpoints from sea_setpoints; schedule: from the statics optimiser",
+            "topic: setpoints from sea_setpoints; schedule: from the statics optimiser for the "
+            "schedule.* pipe; online: from the robot's joint states and IMU (clamping.py)",
             choices=SOURCES,
         ),
+        *CLAMPING_SPECS,
         ParamSpec("schedule.diameter_m", 0.075, "scheduled pipe diameter D, m", d_min, d_max),
         ParamSpec("schedule.mu", 0.7, "scheduled friction coefficient μ", 0.05, 2.0),
         ParamSpec(

@@ -1,9 +1,12 @@
 """sea_torque_controller node: ``joint_states`` → ``sea_commands`` (J2/J3 SEA motor torques).
 
 Thin shell around :class:`crawler_control.sea_control.SeaTorqueController`. Setpoints come from
-the latched ``sea_setpoints`` topic (``setpoint_source: topic``) or from the statics optimiser
-for the pipe given by the ``schedule.*`` parameters (``setpoint_source: schedule``; the node
-then publishes the scheduled setpoints on ``sea_setpoints`` itself, so they are logged). One
+the latched ``sea_setpoints`` topic (``setpoint_source: topic``), from the statics optimiser
+for the pipe given by the ``schedule.*`` parameters (``setpoint_source: schedule``), or online
+from the robot's joint states and ``imu`` (``setpoint_source: online``,
+:class:`crawler_control.clamping.ClampingScheduler`: J1/J4 spring torques, joint angles, IMU
+incline and roll, ``design_mu`` / ``margin``). With schedule and online the node publishes its
+setpoints on ``sea_setpoints`` itself (online: after every re-solve), so they are logged. One
 command is published per joint-state sample; a watchdog publishes the hold (the last torque
 command: the SEAs keep clamping) once when joint states go silent. A tripped limit latches a
 fault (holding, ``/diagnostics`` ERROR) until the
@@ -19,6 +22,7 @@ from typing import Any
 
 from std_srvs.srv import Trigger
 
+from crawler_control.clamping import ClampingConfig, ClampingScheduler
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
 from crawler_control.sea_control import (
@@ -29,7 +33,14 @@ from crawler_control.sea_control import (
     sea_specs,
 )
 from crawler_model.params import ParamSpec
-from crawler_msgs_py.messages import Diagnostic, Level, RobotState, SeaCommand, SeaSetpoint
+from crawler_msgs_py.messages import (
+    Diagnostic,
+    ImuState,
+    Level,
+    RobotState,
+    SeaCommand,
+    SeaSetpoint,
+)
 from crawler_msgs_py.names import Topics
 
 
@@ -38,8 +49,11 @@ class SeaTorqueControllerNode(ControllerNode):
 
     def __init__(self, *, node_name: str = "sea_torque_controller", **node_kwargs: Any) -> None:
         super().__init__(node_name, **node_kwargs)
-        sea_config, scheduled = self.config
+        sea_config, scheduled, clamping = self.config
         self.core = SeaTorqueController(sea_config)
+        self.clamping = ClampingScheduler(self.robot, clamping)
+        self._imu: ImuState | None = None
+        self._published_solve_s: float | None = None
         self._pub = self.publisher(Topics.SEA_COMMANDS)
         self._sp_pub = self.publisher(Topics.SEA_SETPOINTS)
         self.subscribe(
@@ -47,6 +61,7 @@ class SeaTorqueControllerNode(ControllerNode):
                 Topics.JOINT_STATES: self._on_state,
                 Topics.SEA_SETPOINTS: self._on_setpoint,
                 Topics.E_STOP: self._on_e_stop,
+                Topics.IMU: self._on_imu,
             }
         )
         self.create_service(Trigger, "~/reset_fault", self._on_reset)
@@ -61,8 +76,11 @@ class SeaTorqueControllerNode(ControllerNode):
     def parameter_specs(self) -> Sequence[ParamSpec]:
         return sea_specs(self.robot)
 
-    def make_config(self, values: dict[str, Any]) -> tuple[SeaConfig, SeaSetpoint | None]:
+    def make_config(
+        self, values: dict[str, Any]
+    ) -> tuple[SeaConfig, SeaSetpoint | None, ClampingConfig]:
         config = SeaConfig.from_params(values, self.robot)
+        clamping = ClampingConfig.from_params(values, config.limits.torque_limit_nm)
         scheduled = None
         if values["setpoint_source"] == "schedule":
             scheduled = scheduled_setpoints(
@@ -75,10 +93,11 @@ class SeaTorqueControllerNode(ControllerNode):
                 values["schedule.model"],
             )
             check_setpoint(scheduled, config.limits)
-        return config, scheduled
+        return config, scheduled, clamping
 
-    def apply_config(self, config: tuple[SeaConfig, SeaSetpoint | None]) -> None:
+    def apply_config(self, config: tuple[SeaConfig, SeaSetpoint | None, ClampingConfig]) -> None:
         self.core.reconfigure(config[0])
+        self.clamping.reconfigure(config[2])
         self._use_schedule(config[1])
 
     def diagnostics(self) -> list[Diagnostic]:
@@ -97,7 +116,23 @@ class SeaTorqueControllerNode(ControllerNode):
             level, text = Level.WARN, f"holding: {st.safe}"
         else:
             level, text = Level.OK, "tracking"
-        return [self.status("torque control", level, text, **values)]
+        out = [self.status("torque control", level, text, **values)]
+        if self.params["setpoint_source"] == "online":
+            cl = self.clamping.status
+            case = cl.case
+            extra = (
+                {}
+                if case is None
+                else {
+                    "diameter_m": f"{case.diameter_m:.4f}",
+                    "mu": f"{case.mu:.3f}",
+                    "incline_deg": f"{case.incline_deg:.1f}",
+                    "roll_deg": f"{case.roll_deg:.1f}",
+                }
+            )
+            level = Level.OK if cl.feasible else Level.WARN
+            out.append(self.status("online clamping", level, cl.message, **extra))
+        return out
 
     def publish_safe_state(self) -> None:
         """The hold: the last torque command (the bridge keeps it; the SEAs keep clamping)."""
@@ -114,6 +149,8 @@ class SeaTorqueControllerNode(ControllerNode):
         state = self.accept(Topics.JOINT_STATES, lambda: RobotState.from_msg(msg))
         if state is None:
             return
+        if self.params["setpoint_source"] == "online" and self._imu is not None:
+            self._clamp(state, self._imu)
         out = self.core.update(state, self.now_s())
         fault = self.core.fault
         if fault is not None and fault != self._reported_fault:
@@ -124,9 +161,29 @@ class SeaTorqueControllerNode(ControllerNode):
 
     def _on_setpoint(self, msg: Any) -> None:
         if self.params["setpoint_source"] != "topic":
-            return  # our own scheduled setpoints, or someone else's while scheduling
+            return  # our own scheduled/online setpoints, or someone else's meanwhile
         # malformed or over the torque limit: rejected
         self.accept(Topics.SEA_SETPOINTS, lambda: self.core.set_setpoint(SeaSetpoint.from_msg(msg)))
+
+    def _clamp(self, state: RobotState, imu: ImuState) -> None:
+        """Online setpoints on this sample; published (and a new infeasibility logged) after
+        each re-solve."""
+        was_feasible = self.clamping.status.feasible
+        setpoint = self.clamping.update(state, imu, self.now_s())
+        self.core.set_setpoint(setpoint)
+        solved = self.clamping.solved_s
+        if solved == self._published_solve_s:
+            return
+        self._published_solve_s = solved
+        self._sp_pub.publish(setpoint.to_msg(state.stamp_s))
+        status = self.clamping.status
+        if was_feasible and not status.feasible:
+            self.get_logger().warn(f"online SEA clamping {status.message}")
+
+    def _on_imu(self, msg: Any) -> None:
+        imu = self.accept(Topics.IMU, lambda: ImuState.from_msg(msg))
+        if imu is not None:
+            self._imu = imu
 
     def _on_e_stop(self, msg: Any) -> None:
         self.core.set_e_stop(bool(msg.data))

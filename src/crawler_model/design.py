@@ -45,11 +45,21 @@ class SeaSchedule(Section):
     fallback_model: StaticsModel
 
 
+class SeaOnline(Section):
+    """``run.sea_online``: the online SEA setpoints of ``omnicrawler run`` (sea_torque_controller
+    ``setpoint_source: online``): the friction they are sized for and the friction margin ≥ 1
+    (sized for design_mu / margin)."""
+
+    design_mu: Positive
+    margin: Margin
+
+
 class RunConfig(Section):
     """``run``: how ``omnicrawler run`` builds the robot and schedules the controllers."""
 
     springs: SpringDesign
     sea_schedule: SeaSchedule
+    sea_online: SeaOnline
 
 
 class RunFile(Section):
@@ -130,16 +140,73 @@ def spring_joints(
     }
 
 
+def spring_torques_nm(
+    params: RobotParams, run: RunConfig, scenario: Scenario
+) -> tuple[float, float]:
+    """J1, J4 torques (Nm) of the robot's springs braced in the scenario's start pipe: the run's
+    spring design (`spring_joints`), or the scenario's ``preload_from`` statics case. Raises
+    ValueError for an infeasible design case."""
+    if scenario.preload_from is None:
+        joints = spring_joints(params, run.springs, scenario.start_diameter_m)
+        return joints[PASSIVE_JOINTS[0]]["preload_nm"], joints[PASSIVE_JOINTS[3]]["preload_nm"]
+    kind, mu, margin = scenario.preload_from
+    pipe = Pipe.of(scenario)
+    case = statics.PipeCase(pipe.diameter_m, mu, pipe.incline_deg, pipe.roll_deg)
+    torques = solve(params, case, kind, "freebody", margin)[0].torque_nm
+    assert torques is not None  # solve raised otherwise
+    return torques[0], torques[3]
+
+
+def clamping_case(
+    params: RobotParams,
+    pipe: Pipe,
+    springs_nm: tuple[float, float],
+    design_mu: float,
+    margin: float,
+) -> statics.StaticsResult:
+    """The online SEA clamping of the design case: `crawler_model.statics.solve_sea` for the
+    pipe's geometry at friction design_mu / margin with J1/J4 at ``springs_nm`` (Nm) and the
+    SEAs within `statics.SEA_HEADROOM` × the joint torque limit. Raises ValueError
+    "infeasible: ..." (the model's reason) where no SEA torque holds the robot."""
+    case = statics.PipeCase(pipe.diameter_m, design_mu / margin, pipe.incline_deg, pipe.roll_deg)
+    torque_bound_nm = statics.SEA_HEADROOM * params.joint_torque_limit_nm
+    result = statics.solve_sea(params, case, springs_nm, torque_bound_nm)
+    if not result.feasible:
+        raise ValueError(
+            f"{result.message} (SEAs J2/J3 ≤ {torque_bound_nm:g} Nm, J1/J4 springs "
+            f"{springs_nm[0]:.3f}/{springs_nm[1]:.3f} Nm; D = {pipe.diameter_m} m, design "
+            f"μ {design_mu:g} / margin {margin:g}, incline {pipe.incline_deg:g}°)"
+        )
+    return result
+
+
 def plant_joints(
     params: RobotParams, run: RunConfig, scenario: Scenario, sea: str
 ) -> dict[str, dict[str, Any]]:
     """SimBackend ``joints`` overrides of the simulated robot: the run's spring design (unless
-    the scenario sets its own preloads) and, with ``sea='off'``, J2/J3 as passive springs.
-    Raises ValueError (see `spring_joints`)."""
+    the scenario sets its own preloads); with ``sea='on'`` J2/J3 start at the online clamping of
+    the design case (`clamping_case` at ``run.sea_online``, as if their torque loop had been
+    running; the springs' preload where that case is infeasible, which ``omnicrawler run``
+    refuses), with ``sea='off'`` they are passive springs. Raises ValueError (see
+    `spring_joints`)."""
     joints: dict[str, dict[str, Any]] = {}
     if scenario.preload_from is None:
         joints = spring_joints(params, run.springs, scenario.start_diameter_m)
-    if sea == "off":
+    if sea == "on":
+        online = run.sea_online
+        try:
+            clamp = clamping_case(
+                params,
+                Pipe.of(scenario),
+                spring_torques_nm(params, run, scenario),
+                online.design_mu,
+                online.margin,
+            ).torque_nm
+        except ValueError:
+            clamp = None
+        for k, j in enumerate(SEA_JOINTS if clamp is not None else ()):
+            joints[j] = {**joints.get(j, {}), "preload_nm": clamp[1 + k]}
+    else:
         for j in SEA_JOINTS:
             joints[j] = {**joints.get(j, {}), "mode": "spring"}
     return joints

@@ -10,7 +10,10 @@ solved with HiGHS (`scipy.optimize.linprog`). Fi is the axial wall (crawler) for
 Ni its wall normal force, τJ the joint torque limit (``springs.joint_torque_limit_nm``). By
 default every τj is also kept in the preload sense (τj ≥ 0, ``preload_only``), the only sense
 a spring with the configured free angles can push. Ties between torque-optimal solutions are
-broken toward the least total normal force.
+broken toward the least total normal force. The grip condition (``min_normal_n``, default
+`MIN_NORMAL_N`) keeps every module on the wall with at least that normal force and no crawler
+pushing against the axial weight, so a zero-torque jam is no solution. `solve_sea` takes τ1, τ4
+as given (the J1/J4 springs' actual torques) and optimises only the SEA torques τ2, τ3.
 
 The posture and the frame are `crawler_model.geometry`'s; A x = b is one of the models of
 `crawler_model.equilibrium` (``model=``): ``"freebody"`` (default; any incline and roll) or
@@ -23,13 +26,15 @@ free end into the wall), which a spring cannot deliver, hence ``preload_only``.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from scipy.optimize import linprog
 
+from crawler_model import infeasibility
 from crawler_model.config import RobotParams
 from crawler_model.equilibrium import freebody_system, paper_system
 from crawler_model.geometry import (
@@ -42,16 +47,19 @@ from crawler_model.geometry import (
     stiffness_from_torques,
     windup_deg,
 )
+from crawler_model.infeasibility import MU_SEARCH_MAX, threshold
 
 MODELS: tuple[str, ...] = ("freebody", "paper")
 PAPER_TORQUES_NM = (0.2359, 0.3683, 0.2760, 0.1310)  # published, Ø75 mm vertical, μ = 0.7
 PAPER_STIFFNESS_NM_PER_DEG = (0.0096, 0.0056, 0.0042, 0.0053)  # published spring table
-MU_SEARCH_MAX = 5.0  # the infeasibility diagnosis searches μ up to this (or 2× the given μ)
-TORQUE_SEARCH_FACTOR = 1000.0  # ... and torque limits up to this multiple of the given ones
-_REL_TOL = 1e-4  # relative bracket width of the bisections
 # Among torque-optimal solutions prefer the least total normal force (Nm of objective per N):
 # where the chain can jam itself, the normal forces would otherwise be arbitrary.
 _NORMAL_TIEBREAK = 1e-6
+#: Grip condition: the least wall normal force each module must keep (N, `solve`/`solve_sea`).
+MIN_NORMAL_N = 0.5
+#: SEA setpoints stay below this fraction of the joint torque limit (room for the torque loop's
+#: overshoot below the fault trip at the limit).
+SEA_HEADROOM = 0.9
 
 
 @dataclass(frozen=True)
@@ -115,6 +123,17 @@ class LinearProgram:
     ub_f: np.ndarray
     ub_n: np.ndarray
     cost: np.ndarray
+    axial_gravity: float
+
+    def traction_bounds(self, traction_n: float, grip: bool) -> tuple[float, float]:
+        """Bounds of each Fi (N): ±``traction_n``; with ``grip`` only in the sense that
+        carries the axial weight (no crawler pushes against it: opposed crawler forces that
+        jam the chain are not what velocity-synchronised drives deliver)."""
+        if grip and self.axial_gravity < 0.0:
+            return 0.0, traction_n
+        if grip and self.axial_gravity > 0.0:
+            return -traction_n, 0.0
+        return -traction_n, traction_n
 
     @property
     def col_tau(self) -> int:
@@ -126,12 +145,15 @@ class LinearProgram:
         mu: float,
         traction_n: float,
         torque_bound_nm: float,
-        fixed_torques: Sequence[float] | None = None,
+        fixed_torques: Sequence[float | None] | None = None,
+        min_normal_n: float = 0.0,
     ) -> np.ndarray | None:
         """The optimal public x at friction ``mu``, or None when infeasible.
 
-        ``traction_n`` bounds each |Fi| (N), ``torque_bound_nm`` each |τj| (Nm); with
-        ``fixed_torques`` (τ1..τ4, Nm) the torques are those instead.
+        ``traction_n`` bounds each |Fi| (N), ``torque_bound_nm`` each free |τj| (Nm);
+        ``fixed_torques`` (τ1..τ4, Nm, None = free) fixes those torques. ``min_normal_n`` > 0
+        is the grip condition: every module keeps ΣNi ≥ it (N) and no crawler force opposes
+        the axial weight (`traction_bounds`).
 
         Raises:
             RuntimeError: HiGHS failed other than by infeasibility.
@@ -140,21 +162,19 @@ class LinearProgram:
         col_tau = self.col_tau
         bounds = np.empty((n_var, 2))
         bounds[:, 0], bounds[:, 1] = -np.inf, np.inf
-        bounds[:N_MODULES] = (-traction_n, traction_n)
+        bounds[:N_MODULES] = self.traction_bounds(traction_n, min_normal_n > 0.0)
         bounds[N_MODULES:col_tau] = (0.0, np.inf)
-        split = slice(col_tau, col_tau + 2 * N_JOINTS)
-        if fixed_torques is None:
-            bounds[split] = (0.0, torque_bound_nm)
-            if self.preload_only:
-                bounds[col_tau + N_JOINTS : col_tau + 2 * N_JOINTS, 1] = 0.0
-        else:
-            tau = np.asarray(fixed_torques, dtype=float)
-            fixed = np.concatenate([np.maximum(tau, 0.0), np.maximum(-tau, 0.0)])
-            bounds[split, 0] = bounds[split, 1] = fixed
+        bounds[col_tau : col_tau + 2 * N_JOINTS] = (0.0, torque_bound_nm)
+        if self.preload_only:
+            bounds[col_tau + N_JOINTS : col_tau + 2 * N_JOINTS, 1] = 0.0
+        for j, tau in enumerate(fixed_torques or ()):
+            if tau is not None:
+                bounds[col_tau + j] = max(tau, 0.0)
+                bounds[col_tau + N_JOINTS + j] = max(-tau, 0.0)
         res = linprog(
             self.cost,
-            A_ub=self.ub_f + mu * self.ub_n,
-            b_ub=np.zeros(2 * N_MODULES),
+            A_ub=np.vstack([self.ub_f + mu * self.ub_n, self.ub_n[::2]]),
+            b_ub=np.concatenate([np.zeros(2 * N_MODULES), np.full(N_MODULES, -min_normal_n)]),
             A_eq=self.lp_a_eq,
             b_eq=self.b_eq,
             bounds=bounds,
@@ -172,16 +192,26 @@ class LinearProgram:
 def linear_program(
     params: RobotParams, case: PipeCase, model: str, preload_only: bool
 ) -> LinearProgram:
-    """The LP of ``case``'s geometry with ``model``'s equilibrium rows (``case.mu`` unused).
+    """The LP of ``case``'s geometry with ``model``'s equilibrium rows (``case.mu`` unused);
+    the last `PROGRAM_CACHE` geometries are kept (an online scheduler re-solves the same pipe).
 
     Raises:
         GeometryError: see `chain` and `check_case`.
         ValueError: unknown model, or a non-vertical case for the paper model.
     """
     check_case(case)
+    return _program(params, replace(case, mu=1.0), model, preload_only)
+
+
+PROGRAM_CACHE = 64
+
+
+@lru_cache(maxsize=PROGRAM_CACHE)
+def _program(params: RobotParams, case: PipeCase, model: str, preload_only: bool) -> LinearProgram:
     ch = chain(params, case.diameter_m)
+    gravity = gravity_xy(params, case)
     if model == "freebody":
-        a, b = freebody_system(params, ch, gravity_xy(params, case))
+        a, b = freebody_system(params, ch, gravity)
     elif model == "paper":
         if not math.isclose(case.incline_deg, 90.0):
             raise ValueError(
@@ -208,57 +238,10 @@ def linear_program(
     cost = np.zeros(n_var)
     cost[N_MODULES:col_tau] = _NORMAL_TIEBREAK
     cost[col_tau : col_tau + 2 * N_JOINTS] = 1.0
-    return LinearProgram(model, ch, preload_only, a, b, n_normal, lp_a_eq, ub_f, ub_n, cost)
-
-
-def _threshold(feasible: Callable[[float], bool], lo: float, hi: float) -> float | None:
-    """Smallest value in (lo, hi] where a monotone `feasible` holds (bisection), else None."""
-    if hi <= lo or not feasible(hi):
-        return None
-    while hi - lo > _REL_TOL * hi:
-        mid = 0.5 * (lo + hi)
-        if feasible(mid):
-            hi = mid
-        else:
-            lo = mid
-    return hi
-
-
-def _ceil3(value: float) -> str:
-    return f"{math.ceil(value * 1000.0) / 1000.0:.3f}"
-
-
-def _diagnose(prog: LinearProgram, params: RobotParams, case: PipeCase, margin: float) -> str:
-    """The one-line "infeasible: needs μ ≥ X or τmax ≥ Y" message (bisection on each knob)."""
-    traction, bound = params.traction_limit_n, params.joint_torque_limit_nm / margin
-    mu_cap = max(MU_SEARCH_MAX, 2.0 * case.mu)
-    mu = _threshold(lambda m: prog.optimum(m, traction, bound) is not None, case.mu, mu_cap)
-    tmax = params.saturation_torque_nm
-    drive = _threshold(
-        lambda t: (
-            prog.optimum(case.mu, replace(params, saturation_torque_nm=t).traction_limit_n, bound)
-            is not None
-        ),
-        tmax,
-        tmax * TORQUE_SEARCH_FACTOR,
-    )
-    needs = [f"μ ≥ {_ceil3(mu)}"] if mu is not None else []
-    if drive is not None:
-        needs.append(f"drive-motor τmax ≥ {_ceil3(drive)} Nm")
-    else:
-        limit = params.joint_torque_limit_nm
-        joint = _threshold(
-            lambda t: prog.optimum(case.mu, traction, t / margin) is not None,
-            limit,
-            limit * TORQUE_SEARCH_FACTOR,
-        )
-        if joint is not None:
-            needs.append(
-                f"joint torque limit ≥ {_ceil3(joint)} Nm (a larger drive-motor τmax does not help)"
-            )
-    if not needs:
-        return f"infeasible: no μ ≤ {mu_cap:g} and no torque limit restores equilibrium"
-    return "infeasible: needs " + " or ".join(needs)
+    axial = gravity[1] if abs(gravity[1]) > 1e-9 else 0.0
+    for array in (a, b, lp_a_eq, ub_f, ub_n, cost):
+        array.flags.writeable = False  # shared by the cache
+    return LinearProgram(model, ch, preload_only, a, b, n_normal, lp_a_eq, ub_f, ub_n, cost, axial)
 
 
 @dataclass(frozen=True)
@@ -335,28 +318,105 @@ def solve(
     model: str = "freebody",
     margin: float = 1.0,
     preload_only: bool = True,
+    min_normal_n: float = MIN_NORMAL_N,
 ) -> StaticsResult:
     """Minimal-Σ|τ| joint torques that hold the chain in ``case`` (see the module docstring).
 
     ``margin`` (≥ 1) multiplies the optimal torques: the optimum itself sits on the slip limit.
     The joint torque limit applies to the multiplied torques. ``preload_only`` restricts every
     τj to the preload sense (τj ≥ 0), the only sense a spring with the configured free angles
-    can push; False lets the LP pick either sign, as printed in the paper. An infeasible design
-    returns ``feasible=False`` and the message "infeasible: needs μ ≥ X or ... ≥ Y Nm".
+    can push; False lets the LP pick either sign, as printed in the paper. ``min_normal_n``
+    (N, default `MIN_NORMAL_N`) is the grip condition (`LinearProgram.optimum`): every module
+    keeps at least this normal force and no crawler pushes against the axial weight, so a
+    chain jammed by opposed crawler forces at zero torque is no solution; 0 drops it. An
+    infeasible design returns ``feasible=False`` and the message "infeasible: needs μ ≥ X or
+    ... ≥ Y Nm".
 
     Raises:
         GeometryError: impossible robot or pipe parameters (incl. μ ≤ 0).
-        ValueError: unknown model, margin < 1, or a non-vertical case for the paper model.
+        ValueError: unknown model, margin < 1, a negative ``min_normal_n``, or a non-vertical
+            case for the paper model.
     """
     check_margin(margin)
+    return _solve(
+        params,
+        case,
+        model,
+        preload_only,
+        params.joint_torque_limit_nm / margin,
+        margin,
+        None,
+        min_normal_n,
+        diagnose=True,
+    )
+
+
+def solve_sea(
+    params: RobotParams,
+    case: PipeCase,
+    spring_torques_nm: tuple[float, float],
+    torque_bound_nm: float,
+    model: str = "freebody",
+    min_normal_n: float = MIN_NORMAL_N,
+    diagnose: bool = True,
+) -> StaticsResult:
+    """Minimal τ2 + τ3 (SEAs, 0 ≤ τ ≤ ``torque_bound_nm``) that hold the chain in ``case``
+    with J1/J4 at the GIVEN spring torques ``spring_torques_nm`` (τ1, τ4, Nm), under the grip
+    condition ``min_normal_n`` (see `solve`). ``torque_nm`` reports all four torques (τ1, τ4
+    as given). Infeasible: ``feasible=False`` with the "infeasible: needs ..." message, or
+    with ``diagnose=False`` (fast, for an online scheduler) just "infeasible".
+
+    Raises:
+        GeometryError: impossible robot or pipe parameters, or non-finite spring torques.
+        ValueError: unknown model, a bound ≤ 0, a negative ``min_normal_n``, or a non-vertical
+            case for the paper model.
+    """
+    tau1, tau4 = check_torques([spring_torques_nm[0], 0.0, 0.0, spring_torques_nm[1]])[::3]
+    if not (math.isfinite(torque_bound_nm) and torque_bound_nm > 0.0):
+        raise ValueError(f"torque_bound_nm = {torque_bound_nm:g}: must be > 0")
+    return _solve(
+        params,
+        case,
+        model,
+        True,
+        torque_bound_nm,
+        1.0,
+        (tau1, None, None, tau4),
+        min_normal_n,
+        diagnose,
+    )
+
+
+def _solve(
+    params: RobotParams,
+    case: PipeCase,
+    model: str,
+    preload_only: bool,
+    bound_nm: float,
+    margin: float,
+    fixed: tuple[float | None, ...] | None,
+    min_normal_n: float,
+    diagnose: bool,
+) -> StaticsResult:
+    if not (math.isfinite(min_normal_n) and min_normal_n >= 0.0):
+        raise ValueError(f"min_normal_n = {min_normal_n:g}: must be >= 0")
     prog = linear_program(params, case, model, preload_only)
-    x = prog.optimum(case.mu, params.traction_limit_n, params.joint_torque_limit_nm / margin)
+
+    def attempt(mu: float, traction: float, bound: float) -> np.ndarray | None:
+        return prog.optimum(mu, traction, bound, fixed, min_normal_n)
+
+    x = attempt(case.mu, params.traction_limit_n, bound_nm)
     if x is not None:
         return _result(prog, params, case, margin, x)
+    message = "infeasible"
+    if diagnose:
+        message = infeasibility.diagnose(
+            lambda *a: attempt(*a) is not None, params, case.mu, bound_nm
+        )
     return StaticsResult(
         model=model,
         feasible=False,
-        message=_diagnose(prog, params, case, margin),
+        message=message,
         case=case,
         margin=margin,
         theta_deg=prog.chain.theta_deg,
@@ -386,4 +446,4 @@ def holding_mu(
     def holds(mu: float) -> bool:
         return prog.optimum(mu, params.traction_limit_n, np.inf, tau) is not None
 
-    return _threshold(holds, 0.0, MU_SEARCH_MAX)
+    return threshold(holds, 0.0, MU_SEARCH_MAX)

@@ -14,7 +14,13 @@ import numpy as np
 
 from crawler_model.config import RobotParams
 from crawler_model.geometry import N_JOINTS, N_MODULES, nonzero_windup_deg
-from crawler_model.statics import PipeCase, check_case, check_margin, linear_program
+from crawler_model.statics import (
+    MIN_NORMAL_N,
+    PipeCase,
+    check_case,
+    check_margin,
+    linear_program,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,9 +74,11 @@ def sweep(
     roll_deg: float = 0.0,
     margin: float = 1.0,
     preload_only: bool = True,
+    min_normal_n: float = MIN_NORMAL_N,
 ) -> Sweep:
-    """`crawler_model.statics.solve` at every (D, μ) pair (no infeasibility diagnosis); the
-    equality system is built once per diameter. Diameters in m.
+    """`crawler_model.statics.solve` at every (D, μ) pair (no infeasibility diagnosis), with
+    its grip condition ``min_normal_n`` (N); the equality system is built once per diameter.
+    Diameters in m.
 
     Raises:
         GeometryError, ValueError: as `solve`, for any grid point.
@@ -89,7 +97,7 @@ def sweep(
         prog = linear_program(params, case, model, preload_only)
         col_tau = prog.col_tau
         for k, mu in enumerate(mu_arr):
-            x = prog.optimum(float(mu), params.traction_limit_n, bound)
+            x = prog.optimum(float(mu), params.traction_limit_n, bound, None, min_normal_n)
             if x is not None:
                 friction[i, k] = x[:N_MODULES]
                 normal[i, k] = x[N_MODULES:col_tau].reshape(N_MODULES, -1).sum(axis=1)
