@@ -21,6 +21,19 @@ sea_torque_controller:
     online:
       period_s: 0.04              # 25 Hz
       rate_nm_per_s: 0.5
+    # slip-adaptive clamping (crawler_control/slip_clamping.py, online only): IMU body speed vs
+    # encoder track speed; while they disagree the online setpoints are boosted (<= 0.9 x limit).
+    slip:
+      enabled: true
+      speed_threshold_mps: 0.03
+      detect_time_s: 0.03
+      start_delay_s: 0.1
+      distance_m: 0.003
+      leak_time_s: 0.5            # s, complementary filter IMU -> encoders
+      max_boost: 2.0
+      boost_rate_per_s: 10.0
+      hold_s: 2.0
+      relax_rate_per_s: 0.1
     schedule:
       diameter_m: 0.075
       mu: 0.7

@@ -5,11 +5,12 @@ the latched ``sea_setpoints`` topic (``setpoint_source: topic``), from the stati
 for the pipe given by the ``schedule.*`` parameters (``setpoint_source: schedule``), or online
 from the robot's joint states and ``imu`` (``setpoint_source: online``,
 :class:`crawler_control.clamping.ClampingScheduler`: J1/J4 spring torques, joint angles, IMU
-incline and roll, ``design_mu`` / ``margin``). With schedule and online the node publishes its
-setpoints on ``sea_setpoints`` itself (online: after every re-solve), so they are logged. One
-command is published per joint-state sample; a watchdog publishes the hold (the last torque
-command: the SEAs keep clamping) once when joint states go silent. A tripped limit latches a
-fault (holding, ``/diagnostics`` ERROR) until the
+incline and roll, ``design_mu`` / ``margin``), boosted while the tracks slip
+(:class:`crawler_control.slip_clamping.SlipClamping`, ``slip.*``). With schedule and online the
+node publishes its setpoints on ``sea_setpoints`` itself (online: after every re-solve), so
+they are logged. One command is published per joint-state sample; a watchdog publishes the
+hold (the last torque command: the SEAs keep clamping) once when joint states go silent. A
+tripped limit latches a fault (holding, ``/diagnostics`` ERROR) until the
 ``~/reset_fault`` service (std_srvs/Trigger) clears it. The parameters are
 :func:`crawler_control.sea_control.sea_specs`; their hardware defaults (k_s, motor limits,
 spring travel, joint torque limit) come from ``config/robot.yaml``.
@@ -32,7 +33,9 @@ from crawler_control.sea_control import (
     scheduled_setpoints,
     sea_specs,
 )
+from crawler_control.slip_clamping import SlipClamping, SlipConfig
 from crawler_model.params import ParamSpec
+from crawler_model.statics import SEA_HEADROOM
 from crawler_msgs_py.messages import (
     Diagnostic,
     ImuState,
@@ -49,9 +52,10 @@ class SeaTorqueControllerNode(ControllerNode):
 
     def __init__(self, *, node_name: str = "sea_torque_controller", **node_kwargs: Any) -> None:
         super().__init__(node_name, **node_kwargs)
-        sea_config, scheduled, clamping = self.config
+        sea_config, scheduled, clamping, slip = self.config
         self.core = SeaTorqueController(sea_config)
         self.clamping = ClampingScheduler(self.robot, clamping)
+        self.slip = SlipClamping(self.robot, slip)
         self._imu: ImuState | None = None
         self._published_solve_s: float | None = None
         self._pub = self.publisher(Topics.SEA_COMMANDS)
@@ -78,9 +82,10 @@ class SeaTorqueControllerNode(ControllerNode):
 
     def make_config(
         self, values: dict[str, Any]
-    ) -> tuple[SeaConfig, SeaSetpoint | None, ClampingConfig]:
+    ) -> tuple[SeaConfig, SeaSetpoint | None, ClampingConfig, SlipConfig]:
         config = SeaConfig.from_params(values, self.robot)
         clamping = ClampingConfig.from_params(values, config.limits.torque_limit_nm)
+        slip = SlipConfig.from_params(values)
         scheduled = None
         if values["setpoint_source"] == "schedule":
             scheduled = scheduled_setpoints(
@@ -93,11 +98,14 @@ class SeaTorqueControllerNode(ControllerNode):
                 values["schedule.model"],
             )
             check_setpoint(scheduled, config.limits)
-        return config, scheduled, clamping
+        return config, scheduled, clamping, slip
 
-    def apply_config(self, config: tuple[SeaConfig, SeaSetpoint | None, ClampingConfig]) -> None:
+    def apply_config(
+        self, config: tuple[SeaConfig, SeaSetpoint | None, ClampingConfig, SlipConfig]
+    ) -> None:
         self.core.reconfigure(config[0])
         self.clamping.reconfigure(config[2])
+        self.slip.reconfigure(config[3])
         self._use_schedule(config[1])
 
     def diagnostics(self) -> list[Diagnostic]:
@@ -130,8 +138,18 @@ class SeaTorqueControllerNode(ControllerNode):
                     "roll_deg": f"{case.roll_deg:.1f}",
                 }
             )
-            level = Level.OK if cl.feasible else Level.WARN
-            out.append(self.status("online clamping", level, cl.message, **extra))
+            sl = self.slip
+            extra |= {
+                "slip_boost": f"{sl.boost:.2f}",
+                "slip_peak_boost": f"{sl.peak_boost:.2f}",
+                "slip_residual_mps": f"{sl.residual_mps:.3f}",
+            }
+            level, text = (Level.OK, cl.message) if cl.feasible else (Level.WARN, cl.message)
+            if sl.boosting:
+                state = "slipping" if sl.slipping else "slip stopped"
+                text = f"{state}: clamping boosted x{sl.boost:.2f} ({cl.message})"
+                level = Level.WARN
+            out.append(self.status("online clamping", level, text, **extra))
         return out
 
     def publish_safe_state(self) -> None:
@@ -169,8 +187,18 @@ class SeaTorqueControllerNode(ControllerNode):
         """Online setpoints on this sample; published (and a new infeasibility logged) after
         each re-solve."""
         was_feasible = self.clamping.status.feasible
-        setpoint = self.clamping.update(state, imu, self.now_s())
+        scheduled = self.clamping.update(state, imu, self.now_s())
+        was_boosting = self.slip.boosting
+        setpoint = self.slip.update(state, scheduled, self._boost_bound_nm())
         self.core.set_setpoint(setpoint)
+        if self.slip.boosting != was_boosting:
+            self.get_logger().warn(
+                f"slip: clamping boosted x{self.slip.boost:.2f}"
+                if self.slip.boosting
+                else "slip: clamping back on the online schedule (peak boost "
+                f"x{self.slip.peak_boost:.2f})"
+            )
+            self.publish_diagnostics()
         solved = self.clamping.solved_s
         if solved == self._published_solve_s:
             return
@@ -180,10 +208,18 @@ class SeaTorqueControllerNode(ControllerNode):
         if was_feasible and not status.feasible:
             self.get_logger().warn(f"online SEA clamping {status.message}")
 
+    def _boost_bound_nm(self) -> float:
+        """Largest boosted setpoint: the scheduler's torque bound, and the same headroom below
+        the deflection trip (k_s × deflection_limit_rad)."""
+        sea = self.core.config
+        deflection = SEA_HEADROOM * sea.stiffness_nm_per_rad * sea.limits.deflection_limit_rad
+        return min(self.clamping.config.torque_bound_nm, deflection)
+
     def _on_imu(self, msg: Any) -> None:
         imu = self.accept(Topics.IMU, lambda: ImuState.from_msg(msg))
         if imu is not None:
             self._imu = imu
+            self.slip.imu(imu)
 
     def _on_e_stop(self, msg: Any) -> None:
         self.core.set_e_stop(bool(msg.data))
