@@ -1,7 +1,7 @@
 # bridge: the robot on the contract topics, one node for every backend (crawler_bridge,
 # docs/interfaces.md "Node: bridge"). The values are the node's defaults; each backend reads
 # its own section. On the robot add the profile bridge_can.yaml.
-bridge:
+/**/bridge:
   ros__parameters:
     backend: sim                    # sim (pybullet) | can (the robot's bus) | can-emulated (emulated boards + pybullet)
     # --- bridge loop (crawler_bridge.node) ---

@@ -1,6 +1,6 @@
 # module_sync: cmd_body (+ roll_alignment/cmd_roll) and joint_states -> module_commands.
 # Speed limits are the motors' no-load speeds and the geometry is the robot's, from robot.yaml.
-module_sync:
+/**/module_sync:
   ros__parameters:
     pipe_diameter_m: 0.075        # D: roll joint rate = -(D/d) x body roll rate
     drive:

@@ -1,5 +1,5 @@
 # roll_alignment: roll_target + imu -> roll_alignment/cmd_roll (body roll rate while engaged).
-roll_alignment:
+/**/roll_alignment:
   ros__parameters:
     pipe_axis: [0.0, 0.0, 1.0]    # world direction of the pipe, toward the robot's front
     k_p: 1.5                      # 1/s

@@ -3,7 +3,7 @@
 # (sea.spring_stiffness_nm_per_rad), max_motor_torque_nm (sea.saturation_torque_nm),
 # setpoint_rate_nm_per_s (k_s x sea.no_load_speed_radps), torque_limit_nm
 # (springs.joint_torque_limit_nm), deflection_limit_rad (0.9 x sea.deflection_limit_rad).
-sea_torque_controller:
+/**/sea_torque_controller:
   ros__parameters:
     deflection_offset_rad: [0.0, 0.0]
     k_p: 60.0                     # Nm/Nm

@@ -1,6 +1,6 @@
 # teleop: joystick -> cmd_body. Pad layout (axis/button indices) in teleop_xbox.yaml or
 # teleop_ps.yaml; load one of them after this file. The defaults of the node are the Xbox layout.
-teleop:
+/**/teleop:
   ros__parameters:
     scale_linear:
       x: 0.05                # crawl speed at full stick, m/s

@@ -2,7 +2,7 @@
 # it through joy_node (stick forward / left = +1). Axes: 0 LX, 1 LY, 2 L2, 3 RX, 4 RY, 5 R2,
 # 6-7 d-pad. Buttons: 0 cross, 1 circle, 2 triangle, 3 square, 4 L1, 5 R1, 6 L2, 7 R2,
 # 8 share/create, 9 options, 10 PS, 11 L3, 12 R3.
-teleop:
+/**/teleop:
   ros__parameters:
     enable_button: 4             # L1: deadman
     enable_turbo_button: 5       # R1

@@ -1,7 +1,7 @@
 # Xbox-style pad as the Linux xpad driver reports it through joy_node (ROS sign convention:
 # stick forward / left = +1). Axes: 0 LX, 1 LY, 2 LT, 3 RX, 4 RY, 5 RT, 6-7 d-pad.
 # Buttons: 0 A, 1 B, 2 X, 3 Y, 4 LB, 5 RB, 6 Back, 7 Start, 8 Guide, 9 LS, 10 RS.
-teleop:
+/**/teleop:
   ros__parameters:
     enable_button: 4             # LB: deadman
     enable_turbo_button: 5       # RB

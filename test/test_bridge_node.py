@@ -466,9 +466,9 @@ def _bridge_specs():
 
 
 def test_yaml_holds_every_parameter_at_its_default():
-    from crawler_model.config import load_yaml
+    from crawler_model.config import node_parameters
 
-    values = load_yaml("bridge.yaml")["bridge"]["ros__parameters"]
+    values = node_parameters("bridge.yaml", "bridge")
     assert values == {s.name: s.default for s in _bridge_specs()}
 
 

@@ -20,7 +20,7 @@ from crawler_hw_bridge.codec import (
 )
 from crawler_hw_bridge.errors import CanInitError
 from crawler_hw_bridge.wiring import BOARDS, WIRING, torque_constants
-from crawler_model.config import load_robot_file, load_yaml
+from crawler_model.config import load_robot_file, node_parameters
 
 CODEC = Codec.from_file()
 MESSAGES = sorted(CODEC.db.messages, key=lambda m: m.frame_id)
@@ -274,7 +274,7 @@ def test_invalid_node_ids_are_rejected(node_ids, match):
 
 
 def test_default_node_ids_of_bridge_yaml_match_the_dbc():
-    yaml_ids = load_yaml("bridge.yaml")["bridge"]["ros__parameters"]["node_ids"]
+    yaml_ids = node_parameters("bridge.yaml", "bridge")["node_ids"]
     assert dict(zip(BOARDS, yaml_ids, strict=True)) == CODEC.node_ids
 
 

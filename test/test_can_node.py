@@ -14,14 +14,14 @@ from commands import executable
 from crawler_hw_bridge.canlog import replay
 from crawler_hw_bridge.codec import BoardState
 from crawler_hw_bridge.config import CAN_SPECS, CanConfig
-from crawler_model.config import load_yaml
+from crawler_model.config import node_parameters
 
 ROOT = Path(__file__).parents[1]
 BRIDGE = executable("bridge", "crawler_bridge.main")
 
 
 def test_every_can_parameter_is_in_the_yaml_the_spec_table_and_the_docs():
-    yaml_params = load_yaml("bridge.yaml")["bridge"]["ros__parameters"]
+    yaml_params = node_parameters("bridge.yaml", "bridge")
     specs = {s.name: s for s in CAN_SPECS}
     assert set(specs) == set(CanConfig.__dataclass_fields__)
     docs = (ROOT / "docs" / "interfaces.md").read_text()

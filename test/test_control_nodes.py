@@ -380,8 +380,9 @@ def yaml_parameters(*filenames):
 
     for filename in filenames:
         data = yaml.safe_load((config_dir() / filename).read_text())
-        (node_name,) = data
-        walk("", data[node_name]["ros__parameters"])
+        (key,) = data
+        assert key.startswith("/**/"), f"{filename}: key it /**/<node> (namespaces)"
+        walk("", data[key]["ros__parameters"])
     return flat
 
 

@@ -126,6 +126,21 @@ def load_yaml(name: str | Path) -> dict[str, Any]:
     return data
 
 
+def node_parameters(name: str | Path, node: str) -> dict[str, Any]:
+    """The ``ros__parameters`` of ``node`` in a node YAML, keyed ``/**/<node>:`` so that it
+    applies under any namespace (as ``--params-file`` reads it).
+
+    Raises:
+        FileNotFoundError: see `resolve_config`.
+        ValueError: the file has no such section.
+    """
+    data = load_yaml(name)
+    try:
+        return data[f"/**/{node}"]["ros__parameters"]
+    except (KeyError, TypeError):
+        raise ValueError(f"{name}: no '/**/{node}: ros__parameters' section") from None
+
+
 class ModuleSpec(Section):
     """``robot.module``: the three crawler modules (Table I)."""
 
