@@ -3,6 +3,7 @@ states and IMU samples, and the full stack at 240 Hz (robot of config/run.yaml, 
 ``setpoint_source: online``) in a pipe with less friction than the clamping is sized for."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,11 +12,13 @@ from scipy.spatial.transform import Rotation
 import crawler_bringup.run as run_module
 from crawler_bringup.plan import RunOptions
 from crawler_bringup.run import execute
-from crawler_control.slip_clamping import SLIP_SPECS, SlipClamping, SlipConfig
+from crawler_control.slip_clamping import SLIP_SPECS, SlipBoostConfig, SlipClamping
 from crawler_model.config import RobotParams
 from crawler_model.params import defaults
 from crawler_msgs_py.messages import ImuState, RobotState, SeaSetpoint
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS
+
+DEFAULT = SlipBoostConfig.from_params({})  # the schema defaults
 
 PARAMS = RobotParams.from_yaml()
 G = PARAMS.gravity_mps2
@@ -54,14 +57,15 @@ def _run(core, seconds, t0, track_mps, accel=lambda _t: 0.0):
 
 
 def test_config_defaults_and_checks():
-    assert SlipConfig.from_params(defaults(SLIP_SPECS)) == SlipConfig()
+    schema = defaults(SLIP_SPECS)
+    assert {f"slip.{k}": v for k, v in vars(DEFAULT).items()} == schema
     for bad in ({"max_boost": 0.9}, {"leak_time_s": 0.0}, {"hold_s": -1.0}):
         with pytest.raises(ValueError, match="must be"):
-            SlipConfig(**bad)
+            replace(DEFAULT, **bad)
 
 
 def test_no_boost_while_the_body_moves_with_its_tracks():
-    core = SlipClamping(PARAMS, SlipConfig())
+    core = SlipClamping(PARAMS, DEFAULT)
 
     # hold, then start climbing at 0.5 m/s² to 0.1 m/s; the IMU agrees with the encoders
     def speed(t):
@@ -77,7 +81,7 @@ def test_no_boost_while_the_body_moves_with_its_tracks():
 
 
 def test_a_slide_with_standing_tracks_boosts_holds_and_relaxes():
-    cfg = SlipConfig()
+    cfg = DEFAULT
     core = SlipClamping(PARAMS, cfg)
     _run(core, 0.5, 0.0, 0.0)  # holding
     # the robot slides down at 1 m/s² for 0.2 s while its tracks stand, then grips again
@@ -106,7 +110,7 @@ def test_a_slide_with_standing_tracks_boosts_holds_and_relaxes():
 
 
 def test_a_long_slide_against_climbing_tracks_boosts_to_the_bound():
-    core = SlipClamping(PARAMS, SlipConfig(max_boost=10.0))
+    core = SlipClamping(PARAMS, replace(DEFAULT, max_boost=10.0))
     _run(core, 0.2, 0.0, 0.1)
     # the tracks keep turning upward at 0.1 m/s while the body accelerates down the pipe
     out = _run(core, 2.0, 0.2, 0.1, lambda _t: -0.5)
@@ -118,14 +122,14 @@ def test_a_long_slide_against_climbing_tracks_boosts_to_the_bound():
 
 def test_tracks_spinning_under_a_standing_body_are_left_to_module_sync():
     # no downhill motion of the body: no clamping boost (the traction monitor flags a spinner)
-    core = SlipClamping(PARAMS, SlipConfig())
+    core = SlipClamping(PARAMS, DEFAULT)
     _run(core, 0.2, 0.0, 0.0)
     _run(core, 3.0, 0.2, 0.1)
     assert core.peak_boost == 1.0
 
 
 def test_no_detection_in_the_start_up_transient():
-    cfg = SlipConfig()
+    cfg = DEFAULT
     core = SlipClamping(PARAMS, cfg)
     _run(core, cfg.start_delay_s - 0.01, 0.0, 0.0, lambda _t: -2.0)  # a sag at the start
     assert core.peak_boost == 1.0
@@ -134,19 +138,19 @@ def test_no_detection_in_the_start_up_transient():
 
 
 def test_disabled_passes_the_schedule():
-    core = SlipClamping(PARAMS, SlipConfig(enabled=False))
+    core = SlipClamping(PARAMS, replace(DEFAULT, enabled=False))
     out = _run(core, 1.0, 0.0, 0.0, lambda _t: -1.0)
     assert all(b == 1.0 for _, b, _, _ in out)
     assert out[-1][3] == pytest.approx(SCHEDULE.effort)
 
 
 def test_an_accelerometer_bias_below_threshold_over_leak_time_is_no_slip():
-    core = SlipClamping(PARAMS, SlipConfig())
-    bias = -0.5 * SlipConfig().speed_threshold_mps / SlipConfig().leak_time_s  # downhill
+    core = SlipClamping(PARAMS, DEFAULT)
+    bias = -0.5 * DEFAULT.speed_threshold_mps / DEFAULT.leak_time_s  # downhill
     out = _run(core, 10.0, 0.0, 0.0, lambda _t: bias)
-    assert max(abs(r) for _, _, r, _ in out) < SlipConfig().speed_threshold_mps
+    assert max(abs(r) for _, _, r, _ in out) < DEFAULT.speed_threshold_mps
     assert not core.boosting
-    assert math.isclose(out[-1][2], bias * SlipConfig().leak_time_s, rel_tol=0.05)
+    assert math.isclose(out[-1][2], bias * DEFAULT.leak_time_s, rel_tol=0.05)
 
 
 # ------------------------------------------------------------------- full stack, 240 Hz

@@ -33,7 +33,7 @@ from crawler_control.sea_control import (
     scheduled_setpoints,
     sea_specs,
 )
-from crawler_control.slip_clamping import SlipClamping, SlipConfig
+from crawler_control.slip_clamping import SlipBoostConfig, SlipClamping
 from crawler_model.params import ParamSpec
 from crawler_model.statics import SEA_HEADROOM
 from crawler_msgs_py.messages import (
@@ -82,10 +82,10 @@ class SeaTorqueControllerNode(ControllerNode):
 
     def make_config(
         self, values: dict[str, Any]
-    ) -> tuple[SeaConfig, SeaSetpoint | None, ClampingConfig, SlipConfig]:
+    ) -> tuple[SeaConfig, SeaSetpoint | None, ClampingConfig, SlipBoostConfig]:
         config = SeaConfig.from_params(values, self.robot)
         clamping = ClampingConfig.from_params(values, config.limits.torque_limit_nm)
-        slip = SlipConfig.from_params(values)
+        slip = SlipBoostConfig.from_params(values)
         scheduled = None
         if values["setpoint_source"] == "schedule":
             scheduled = scheduled_setpoints(
@@ -101,7 +101,7 @@ class SeaTorqueControllerNode(ControllerNode):
         return config, scheduled, clamping, slip
 
     def apply_config(
-        self, config: tuple[SeaConfig, SeaSetpoint | None, ClampingConfig, SlipConfig]
+        self, config: tuple[SeaConfig, SeaSetpoint | None, ClampingConfig, SlipBoostConfig]
     ) -> None:
         self.core.reconfigure(config[0])
         self.clamping.reconfigure(config[2])

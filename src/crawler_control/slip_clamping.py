@@ -37,7 +37,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from crawler_model.config import RobotParams
-from crawler_model.params import ParamSpec, resolve
+from crawler_model.params import ParamSpec, from_fields, resolve
 from crawler_msgs_py.messages import ImuState, RobotState, SeaSetpoint
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS
 
@@ -92,26 +92,28 @@ SLIP_SPECS = (
 
 
 @dataclass(frozen=True)
-class SlipConfig:
-    """The `SLIP_SPECS` values (see the module doc); raises ValueError for a value out of range."""
+class SlipBoostConfig:
+    """The `SLIP_SPECS` values (see the module doc), named like the parameters without their
+    ``slip.`` prefix; no defaults of its own. Raises ValueError for a value out of range."""
 
-    enabled: bool = True
-    speed_threshold_mps: float = 0.03
-    detect_time_s: float = 0.03
-    start_delay_s: float = 0.1
-    distance_m: float = 0.003
-    leak_time_s: float = 0.5
-    max_boost: float = 2.0
-    boost_rate_per_s: float = 10.0
-    hold_s: float = 2.0
-    relax_rate_per_s: float = 0.1
+    enabled: bool
+    speed_threshold_mps: float
+    detect_time_s: float
+    start_delay_s: float
+    distance_m: float
+    leak_time_s: float
+    max_boost: float
+    boost_rate_per_s: float
+    hold_s: float
+    relax_rate_per_s: float
 
     @classmethod
-    def from_params(cls, values: Mapping[str, Any]) -> SlipConfig:
-        """From node parameter values (`SLIP_SPECS` names; others are ignored)."""
+    def from_params(cls, values: Mapping[str, Any]) -> SlipBoostConfig:
+        """From node parameter values (`SLIP_SPECS` names, defaults for the missing ones;
+        others are ignored)."""
         names = {spec.name for spec in SLIP_SPECS}
         v = resolve(SLIP_SPECS, {k: x for k, x in values.items() if k in names})
-        return cls(**{name.removeprefix("slip."): v[name] for name in names})
+        return from_fields(cls, v, "slip.")
 
     def __post_init__(self) -> None:
         for name in (
@@ -132,7 +134,7 @@ class SlipConfig:
 class SlipClamping:
     """:meth:`imu` per IMU sample, :meth:`update` per joint-state sample (see module doc)."""
 
-    def __init__(self, robot: RobotParams, config: SlipConfig) -> None:
+    def __init__(self, robot: RobotParams, config: SlipBoostConfig) -> None:
         self.robot, self.config = robot, config
         self.boost = 1.0
         self.peak_boost = 1.0  # the largest boost so far
@@ -148,7 +150,7 @@ class SlipClamping:
         self._slip_since: float | None = None
         self._last_slip_s = -math.inf
 
-    def reconfigure(self, config: SlipConfig) -> None:
+    def reconfigure(self, config: SlipBoostConfig) -> None:
         """New configuration (the estimate and the boost are kept)."""
         self.config = config
         if not config.enabled:
