@@ -25,7 +25,9 @@ from crawler_msgs_py.names import ALL_JOINTS
 
 PARAMS = RobotParams.from_yaml()
 SPRINGS = (0.1245, 0.1236)  # J1/J4 of the run.yaml springs in Ø75 mm, Nm
-CONFIG = ClampingConfig(design_mu=0.55, margin=1.2, torque_bound_nm=0.9, rate_nm_per_s=0.5)
+CONFIG = ClampingConfig(
+    design_mu=0.55, margin=1.2, torque_bound_nm=0.9, rate_nm_per_s=0.5, period_s=0.04
+)
 RATE = {"physics_hz": 240.0, "rate_hz": 240.0}
 
 
@@ -131,7 +133,13 @@ def test_load_for_module_sync_is_the_same_solution():
 
 @pytest.mark.parametrize("bad", [{"design_mu": 0.0}, {"margin": 0.9}, {"min_normal_n": -1.0}])
 def test_config_checks(bad):
-    values = {"design_mu": 0.55, "margin": 1.2, "torque_bound_nm": 0.9, "rate_nm_per_s": 0.5}
+    values = {
+        "design_mu": 0.55,
+        "margin": 1.2,
+        "torque_bound_nm": 0.9,
+        "rate_nm_per_s": 0.5,
+        "period_s": 0.04,
+    }
     with pytest.raises(ValueError):
         ClampingConfig(**{**values, **bad})
 

@@ -79,8 +79,8 @@ class ClampingConfig:
     margin: float
     torque_bound_nm: float
     rate_nm_per_s: float
-    period_s: float = 0.04
-    min_normal_n: float = MIN_NORMAL_N
+    period_s: float
+    min_normal_n: float = MIN_NORMAL_N  # the statics' grip condition, not a node parameter
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], torque_limit_nm: float) -> ClampingConfig:
