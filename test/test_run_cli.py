@@ -58,6 +58,22 @@ def test_fell_table(speed, path, fell):
     assert any(f.startswith("fell") for f in report["faults"]) is fell
 
 
+@pytest.mark.parametrize(
+    ("descent_mps", "fell"),
+    [(-0.1, False), (-0.2, True)],  # comes back down as commanded / twice as fast: lost grip
+)
+def test_fell_follows_the_operators_commands(descent_mps, fell):
+    """A joy-script run (no constant speed): up 0.5 m, then commanded back down at 0.1 m/s."""
+    monitor = ClimbMonitor(0.0)
+    monitor.command(0.1)
+    t = np.linspace(0.0, 5.0, 501)
+    _feed(monitor, t, 0.1 * t)
+    monitor.command(-0.1)
+    t2 = np.linspace(5.01, 10.0, 500)
+    _feed(monitor, t2, 0.5 + descent_mps * (t2 - 5.0))
+    assert monitor.report()["fell"] is fell
+
+
 def test_slip_is_the_integral_of_the_slip_velocity_and_the_mean_speed_the_net_rate():
     monitor = ClimbMonitor(0.1)
     t = np.linspace(0.0, 2.0, 201)
@@ -97,6 +113,10 @@ def test_torque_tracking_counts_from_the_first_setpoint():
         ({"climbed_m": 0.0004}, "HOLDS: net +0.4 mm"),
         ({"climbed_m": 0.5, "mean_speed_mps": 0.1}, "HOLDS and climbs +0.500 m at +0.1000"),
         ({"climbed_m": -0.2, "mean_speed_mps": -0.1}, "HOLDS and descends -0.200 m"),
+        (
+            {"climbed_m": -0.02, "peak_m": 0.9},
+            "HOLDS and descends -0.020 m (up to +0.900 m and back)",
+        ),
     ],
 )
 def test_verdict_table(fields, start):

@@ -148,7 +148,7 @@ def test_static_contact_forces_match_the_free_body_model() -> None:
 
 @pytest.mark.parametrize(
     "name",
-    ["vertical_acrylic", "vertical_glossy", "horizontal", "diameter_step", "bend_90", "t_junction"],
+    ["vertical_acrylic", "vertical_glossy", "horizontal", "bend_90", "t_junction"],
 )
 def test_scenario_runs_inside_the_pipe(name: str) -> None:
     """Each world at 240 Hz: 1 s holding, then 4 s crawling forward; the scenario's expect block

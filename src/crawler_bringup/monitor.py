@@ -31,7 +31,9 @@ class ClimbMonitor:
     it); ``max_slip_m`` the largest magnitude any module reached. The robot *fell* when it ended
     up more than ``fall_threshold_m`` behind its best position in the commanded direction — for
     a climb, it slid back that far from its highest point; for a descent, it went that much
-    further down than commanded. The wall contact is lost when the total normal force stays
+    further down than commanded. The commanded speed is ``speed_mps`` from ``speed_from_s`` on,
+    replaced from then on by each `command` (the operator's ``cmd_body``, e.g. a joy script that
+    climbs and comes back down). The wall contact is lost when the total normal force stays
     below ``contact_lost_n`` for ``contact_lost_s`` after contact was made. Diagnostics at WARN
     or above are kept (first message per status name).
     """
@@ -48,6 +50,8 @@ class ClimbMonitor:
     _last_t_s: float | None = None
     _slip_m: np.ndarray = field(default_factory=lambda: np.zeros(len(MODULES)))
     _max_slip_m: float = 0.0
+    _command_mps: float | None = None
+    _descent_m: float = 0.0
     _best_m: float = -math.inf
     _drawdown_m: float = 0.0
     _fell_at_s: float | None = None
@@ -76,6 +80,16 @@ class ClimbMonitor:
             pending, self._pending = self._pending, None
             self.add_contacts(pending)
 
+    def command(self, speed_mps: float) -> None:
+        """The operator's newest crawl speed (m/s, + = toward module 1), valid from the newest
+        sample on."""
+        self._command_mps = speed_mps
+
+    def _commanded_mps(self, t_s: float) -> float:
+        if self._command_mps is not None:
+            return self._command_mps
+        return self.speed_mps if t_s >= self.speed_from_s else 0.0
+
     def add_state(self, state: RobotState) -> None:
         """A state for the joint record (also dates ground truth, see `set_time`)."""
         self.recorder.add_state(state.stamp_s, state)
@@ -96,9 +110,10 @@ class ClimbMonitor:
         elif on_wall:
             self._slip_m += contacts.slip_velocity_mps * (t - last)
             self._max_slip_m = max(self._max_slip_m, float(np.max(np.abs(self._slip_m))))
+        if last is not None:
+            self._descent_m += min(self._commanded_mps(last), 0.0) * (t - last)
         x = contacts.axial_position_m
-        t0 = max(self._first_t_s, self.speed_from_s)
-        progress = x - min(self.speed_mps, 0.0) * max(t - t0, 0.0)
+        progress = x - self._descent_m
         self._best_m = max(self._best_m, progress)
         self._drawdown_m = max(self._drawdown_m, self._best_m - progress)
         if self._fell_at_s is None and self._drawdown_m > self.fall_threshold_m:
@@ -138,8 +153,8 @@ class ClimbMonitor:
         return out
 
     def report(self) -> dict[str, Any]:
-        """climbed_m, mean_speed_mps (over the observed window from ``speed_from_s``),
-        max_slip_m, fell, faults."""
+        """climbed_m, peak_m (the largest displacement toward module 1), mean_speed_mps (over
+        the observed window from ``speed_from_s``), max_slip_m, fell, faults."""
         t, x = self.t_s, self.axial_m
         climbed = x[-1] if x else 0.0
         first = int(np.searchsorted(t, self.speed_from_s - 1e-9))
@@ -148,6 +163,7 @@ class ClimbMonitor:
         moved = climbed - x[first] if x else 0.0
         return {
             "climbed_m": round(climbed, 6),
+            "peak_m": round(max(x), 6) if x else 0.0,
             "mean_speed_mps": round(moved / span, 6) if span > 0 else 0.0,
             "max_slip_m": round(self._max_slip_m, 6),
             "fell": self.fell,
@@ -196,7 +212,11 @@ def verdict(report: dict[str, Any]) -> str:
     if abs(report["climbed_m"]) < 0.005:
         return f"HOLDS: net {1000 * report['climbed_m']:+.1f} mm"
     way = "climbs" if report["climbed_m"] > 0 else "descends"
+    peak = report.get("peak_m", report["climbed_m"])
+    there = (
+        f" (up to {peak:+.3f} m and back)" if peak - report["climbed_m"] > FALL_THRESHOLD_M else ""
+    )
     return (
-        f"HOLDS and {way} {report['climbed_m']:+.3f} m at {report['mean_speed_mps']:+.4f} m/s "
-        f"mean, max slip {report['max_slip_m']:.4f} m"
+        f"HOLDS and {way} {report['climbed_m']:+.3f} m{there} at "
+        f"{report['mean_speed_mps']:+.4f} m/s mean, max slip {report['max_slip_m']:.4f} m"
     )

@@ -133,6 +133,7 @@ class RunRecorder(Node):
         _sub(self, Topics.DIAGNOSTICS, self._on_diagnostics)
         _sub(self, Topics.SEA_SETPOINTS, self._on_setpoint)
         _sub(self, Topics.IMU, self._on_imu)
+        _sub(self, Topics.BODY_COMMAND, self._on_command)
 
     def _parse(self, parse: Any, msg: Any) -> Any:
         try:
@@ -183,6 +184,11 @@ class RunRecorder(Node):
         setpoint = self._parse(SeaSetpoint.from_msg, msg)
         if setpoint is not None:
             self.tracking.set_setpoint(setpoint.effort)
+
+    def _on_command(self, msg: Any) -> None:
+        command = self._parse(BodyCommand.from_msg, msg)
+        if command is not None:
+            self.monitor.command(command.crawl_speed_mps)
 
     def _on_imu(self, msg: Any) -> None:
         o = msg.orientation
