@@ -19,6 +19,7 @@
       effort_ratio: 0.25          # lost traction below 1/4 of the others' effort ...
       recover_ratio: 0.5          # ... grips again above 1/2 (hysteresis)
       min_total_effort_nm: 0.02
+      min_share: 0.2              # no effort verdict for a module meant to carry < 0.2 x the most
       overspeed_radps: 2.0
       detect_time_s: 0.1
       recover_time_s: 0.3

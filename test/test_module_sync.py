@@ -211,6 +211,9 @@ def test_traction_recovers_with_hysteresis():
         ((0.5, 4.0, 2.0), [0.005, 0.0, 0.02], [True, False, True]),  # module 2 lifted off
         ((0.0, 2.0, 1.0), [0.0, 0.04, 0.02], [True, True, True]),  # share 0: no effort verdict
         ((1.0, 2.0, 1.0), [0.0, 0.04, 0.02], [False, True, True]),  # module 1 lost
+        # 45° pipe, online clamping: module 1 at the grip minimum (share 0.09 < min_share 0.2)
+        ((0.09, 1.0, 0.28), [0.0, 0.04, 0.012], [True, True, True]),
+        ((0.25, 1.0, 0.28), [0.0, 0.04, 0.012], [False, True, True]),  # judged above min_share
     ],
 )
 def test_traction_verdict_relative_to_load_share(share, efforts, expected):

@@ -133,6 +133,13 @@ MODULE_SYNC_SPECS: tuple[ParamSpec, ...] = (
         6.0,
     ),
     ParamSpec(
+        "slip.min_share",
+        0.2,
+        "effort verdicts only for modules with at least this × the largest load.share",
+        0.0,
+        1.0,
+    ),
+    ParamSpec(
         "slip.overspeed_radps",
         2.0,
         "a module whose sprockets turn this much faster than the others' mean is slipping, rad/s",
@@ -261,13 +268,17 @@ class SlipConfig:
     ``effort_ratio`` × the mean of the other modules' (while all modules together carry at least
     ``min_total_effort_nm``) or its sprocket speed exceeds the others' mean by more than
     ``overspeed_radps``. It is cleared after ``recover_time_s`` above ``recover_ratio`` and
-    without over-speed. Raises ValueError if ``recover_ratio`` < ``effort_ratio`` (no
+    without over-speed. A module whose load share is below ``min_share`` × the largest gets no
+    effort verdict: it is meant to carry too little for its effort to tell lost traction from
+    noise (the online clamping gives module 1 the grip minimum 0.5 N in a 45° pipe, share 0.09),
+    so only its over-speed counts. Raises ValueError if ``recover_ratio`` < ``effort_ratio`` (no
     hysteresis).
     """
 
     effort_ratio: float
     recover_ratio: float
     min_total_effort_nm: float
+    min_share: float
     overspeed_radps: float
     detect_time_s: float
     recover_time_s: float
@@ -302,13 +313,14 @@ class TractionMonitor:
 
         ``share`` (relative load share per module, default equal) scales the effort
         comparison: a module is compared with the others as effort / share, so one that
-        carries its (smaller) share is not taken for one losing traction. A module with share 0
-        gets no effort verdict and is left out of the others' mean.
+        carries its (smaller) share is not taken for one losing traction. A module with a share
+        below ``min_share`` × the largest (0 always) gets no effort verdict and is left out of
+        the others' mean.
         """
         c = self.config
         raw = np.abs(np.asarray(effort_nm, dtype=float))
         s = np.ones(self.n) if share is None else np.asarray(share, dtype=float)
-        judged = s > 0.0
+        judged = s > max(c.min_share * s.max(), 0.0)
         eff = np.where(judged, raw * s[judged].mean() / np.where(judged, s, 1.0), 0.0)
         count = np.maximum(judged.sum() - judged, 1)
         spd = np.asarray(speed_radps, dtype=float)
