@@ -21,7 +21,8 @@ import can
 
 from crawler_hw_bridge.backend import CanBackend
 from crawler_hw_bridge.bus import CanBus
-from crawler_hw_bridge.codec import Codec, bus_load, schedule
+from crawler_hw_bridge.busload import bus_load, schedule
+from crawler_hw_bridge.codec import Codec
 from crawler_hw_bridge.config import CanConfig
 
 TARGET_FPS = 5000.0

@@ -10,12 +10,38 @@ from __future__ import annotations
 import numpy as np
 
 from crawler_msgs_py.backend import Backend, BackendSample
-from crawler_msgs_py.messages import ImuState, RobotCommand, RobotState
+from crawler_msgs_py.messages import (
+    Diagnostic,
+    ImuState,
+    ModuleCommand,
+    RobotCommand,
+    RobotState,
+    SeaCommand,
+)
 from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, SEA_MOTORS
 
 _INDEX = {name: i for i, name in enumerate(ALL_JOINTS)}
 _MODULE = np.array([_INDEX[n] for n in MODULE_ACTUATORS])
 _SEA = np.array([_INDEX[n] for n in SEA_MOTORS])
+
+#: The command the rig tests send: every module actuator at 2 rad/s with 0.1 Nm feed-forward.
+MOVE = RobotCommand(
+    ModuleCommand(
+        velocity=np.full(len(MODULE_ACTUATORS), 2.0), effort=np.full(len(MODULE_ACTUATORS), 0.1)
+    ),
+    SeaCommand(effort=np.array([0.3, -0.2])),
+)
+HELD = MOVE.hold()  # zero speed, feed-forward and SEA torques kept
+TORQUES = np.r_[MOVE.module.effort, MOVE.sea.effort]
+
+
+def same_command(a: RobotCommand, b: RobotCommand) -> bool:
+    """Exactly the same velocities and torques."""
+    return all(
+        np.array_equal(getattr(x, attr), getattr(y, attr))
+        for x, y in ((a.module, b.module), (a.sea, b.sea))
+        for attr in ("velocity", "effort")
+    )
 
 
 class EchoPlant(Backend):
@@ -116,6 +142,20 @@ class Rig:
 
     def states(self) -> dict:
         return {name: b.state for name, b in self.emulator.boards.items()}
+
+    def diag(self, suffix: str) -> Diagnostic:
+        """The host's diagnostic whose name ends with ``suffix``."""
+        return next(d for d in self.backend.diagnostics() if d.name.endswith(suffix))
+
+    def plant_velocity(self, joint: str) -> float:
+        """The velocity the plant was last commanded for a module actuator."""
+        return self.plant.commands[-1][1].module.velocity[MODULE_ACTUATORS.index(joint)]
+
+    def torques_since(self, t0: float) -> np.ndarray:
+        """Every torque (module feed-forward and SEA) the plant got after ``t0``, one row each."""
+        return np.array(
+            [np.r_[c.module.effort, c.sea.effort] for t, c in self.plant.commands if t > t0]
+        )
 
     def close(self) -> None:
         self.backend.stop()

@@ -6,32 +6,26 @@ feed-forward and SEA torques kept); only an explicit disable releases. That the 
 robot in a vertical pipe is test_can_hold.py's.
 """
 
+import itertools
 import math
+from collections import defaultdict
 from dataclasses import replace
 
 import can
 import numpy as np
 import pytest
 
-from can_rig import Rig
+from can_rig import HELD, MOVE, TORQUES, Rig, same_command
 from crawler_hw_bridge.backend import CanBackend
 from crawler_hw_bridge.bus import BusHealth
-from crawler_hw_bridge.codec import BoardState, ConfigKey, Decoded, Fault
+from crawler_hw_bridge.codec import BoardState, Codec, ConfigKey, Decoded, Fault
 from crawler_hw_bridge.errors import CanTimeoutError
 from crawler_hw_bridge.firmware import EmulatedBoard
 from crawler_hw_bridge.wiring import BOARDS, torque_constants
 from crawler_model.config import load_robot_file
 from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaCommand
-from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS
+from crawler_msgs_py.names import ALL_JOINTS
 
-MOVE = RobotCommand(
-    ModuleCommand(
-        velocity=np.full(len(MODULE_ACTUATORS), 2.0), effort=np.full(len(MODULE_ACTUATORS), 0.1)
-    ),
-    SeaCommand(effort=np.array([0.3, -0.2])),
-)
-HELD = MOVE.hold()  # zero speed, feed-forward and SEA torques kept
-TORQUES = np.r_[MOVE.module.effort, MOVE.sea.effort]
 J = {n: i for i, n in enumerate(ALL_JOINTS)}
 
 
@@ -41,27 +35,6 @@ def rig():
     r.command = MOVE
     yield r
     r.close()
-
-
-def _diag(rig, suffix):
-    return next(d for d in rig.backend.diagnostics() if d.name.endswith(suffix))
-
-
-def _plant_velocity(rig, joint):
-    return rig.plant.commands[-1][1].module.velocity[MODULE_ACTUATORS.index(joint)]
-
-
-def _same(a: RobotCommand, b: RobotCommand) -> bool:
-    return all(
-        np.array_equal(getattr(x, attr), getattr(y, attr))
-        for x, y in ((a.module, b.module), (a.sea, b.sea))
-        for attr in ("velocity", "effort")
-    )
-
-
-def _torques_since(rig, t0):
-    """Every torque (module feed-forward and SEA) the plant got after ``t0``, one row each."""
-    return np.array([np.r_[c.module.effort, c.sea.effort] for t, c in rig.plant.commands if t > t0])
 
 
 # --- start-up ---------------------------------------------------------------------------------
@@ -79,7 +52,9 @@ def test_boards_are_configured_then_enabled_and_commands_reach_the_plant(rig):
     assert state.position[J["m1_drive_left"]] == pytest.approx(
         rig.plant.position[J["m1_drive_left"]], abs=0.025
     )  # 10 ms feedback cycle at 2 rad/s
-    assert state.effort[J["j2_sea_motor"]] == pytest.approx(0.3, abs=5e-4)
+    current = rig.backend.codec.message("SEA_J2", "SeaMotorFeedback").get_signal_by_name("Current")
+    effort_step = current.scale * torque_constants()["sea"]  # the DBC's current resolution
+    assert state.effort[J["j2_sea_motor"]] == pytest.approx(0.3, abs=effort_step / 2)
     assert all(d.level is Level.OK for d in rig.backend.diagnostics())
 
 
@@ -103,11 +78,11 @@ def test_no_board_is_enabled_before_every_board_reported_ready():
         assert all(s is BoardState.READY for b, s in rig.states().items() if b != "SEA_J3")
         assert not rig.seen("M1", "SetState") and not rig.backend.armed
         assert all(np.all(c.module.velocity == 0) for _, c in rig.plant.commands)
-        assert "SEA_J3" in _diag(rig, "safety").message
+        assert "SEA_J3" in rig.diag("safety").message
         rig.emulator.drop_board("SEA_J3", False)
         rig.run(0.2)
         assert set(rig.states().values()) == {BoardState.ENABLED}
-        assert _plant_velocity(rig, "m1_drive_left") == 2.0
+        assert rig.plant_velocity("m1_drive_left") == 2.0
     finally:
         rig.close()
 
@@ -136,9 +111,9 @@ def test_a_silent_board_goes_stale_is_sent_the_hold_and_holds_until_re_enabled(r
     rig.run(0.2)
     link = rig.backend.boards["M2"]
     assert link.stale and link.lost and rig.backend.stale_boards == ["M2"]
-    diag = _diag(rig, "board M2")
+    diag = rig.diag("board M2")
     assert diag.level is Level.STALE and "stale" in diag.message
-    assert _diag(rig, "safety").level is Level.ERROR
+    assert rig.diag("safety").level is Level.ERROR
     m2_cmds = [v for t, v in rig.seen("M2", "DriveCmd", since=t_drop + 0.06)]
     assert m2_cmds and all(v["VelLeft"] == 0.0 for v in m2_cmds)  # the hold, sent anyway
     assert all(v["TorqueFfLeft"] == pytest.approx(0.1) for v in m2_cmds)
@@ -152,13 +127,13 @@ def test_a_silent_board_goes_stale_is_sent_the_hold_and_holds_until_re_enabled(r
     rig.run(0.3)
     assert rig.states()["M2"] is BoardState.FAULT and not link.stale
     assert rig.emulator.boards["M2"].fault is Fault.SETPOINT_TIMEOUT  # 0.1 s, before heartbeat
-    assert "FAULT" in _diag(rig, "board M2").message and "holding" in _diag(rig, "board M2").message
-    assert _plant_velocity(rig, "m2_drive_left") == 0.0
+    assert "FAULT" in rig.diag("board M2").message and "holding" in rig.diag("board M2").message
+    assert rig.plant_velocity("m2_drive_left") == 0.0
     rig.backend.set_enabled(True)
     rig.run(0.2)
     assert rig.states()["M2"] is BoardState.ENABLED and not link.lost
-    assert _plant_velocity(rig, "m2_drive_left") == 2.0
-    assert np.allclose(_torques_since(rig, t_drop), TORQUES)  # never released on the way
+    assert rig.plant_velocity("m2_drive_left") == 2.0
+    assert np.allclose(rig.torques_since(t_drop), TORQUES)  # never released on the way
 
 
 def test_board_reboot_is_reconfigured_and_needs_re_enable(rig):
@@ -196,16 +171,16 @@ def test_e_stop_frame_at_once_repeated_while_latched_and_released_by_reset(rig):
     stops = [t for t, v in rig.seen("Host", "EStop", since=t0 - 1e-9) if v["Active"] == "STOP"]
     assert len(stops) == 5 and np.allclose(np.diff(stops), 0.1, atol=0.006)
     assert set(rig.states().values()) == {BoardState.ESTOP}
-    assert _same(rig.plant.commands[-1][1], HELD)  # the boards hold
-    assert _diag(rig, "safety").level is Level.ERROR
-    assert _diag(rig, "safety").message == "e-stop latched: holding"
+    assert same_command(rig.plant.commands[-1][1], HELD)  # the boards hold
+    assert rig.diag("safety").level is Level.ERROR
+    assert rig.diag("safety").message == "e-stop latched: holding"
     rig.backend.set_e_stop(False)
     rig.run(0.2)
     assert rig.seen("Host", "EStop", since=t0 + 0.5)[0][1]["Active"] == "RELEASE"
     assert set(rig.states().values()) == {BoardState.ENABLED}
-    assert _plant_velocity(rig, "m3_roll") == 2.0
+    assert rig.plant_velocity("m3_roll") == 2.0
     # e-stop, release (ESTOP -> READY, holding) and re-enable (from the hold): never released
-    assert np.allclose(_torques_since(rig, t0), TORQUES)
+    assert np.allclose(rig.torques_since(t0), TORQUES)
 
 
 def test_stop_sends_the_e_stop_frame_and_the_boards_hold_without_the_host(rig):
@@ -217,7 +192,7 @@ def test_stop_sends_the_e_stop_frame_and_the_boards_hold_without_the_host(rig):
     rig.backend.stop()  # idempotent
     rig.run(1.0, host=False)
     assert set(rig.states().values()) == {BoardState.ESTOP}
-    assert _same(rig.plant.commands[-1][1], HELD)
+    assert same_command(rig.plant.commands[-1][1], HELD)
 
 
 def test_a_new_session_releases_boards_left_in_e_stop_but_never_an_external_e_stop(rig):
@@ -231,7 +206,7 @@ def test_a_new_session_releases_boards_left_in_e_stop_but_never_an_external_e_st
     rig.backend.start()
     rig.run(0.3)
     assert set(rig.states().values()) == {BoardState.ENABLED}
-    assert np.allclose(_torques_since(rig, t_stop), TORQUES)  # held across the two sessions
+    assert np.allclose(rig.torques_since(t_stop), TORQUES)  # held across the two sessions
     rig.run(1.0)  # outside the release window an e-stop from elsewhere on the bus holds
     other = can.Bus(interface="virtual", channel=rig.channel)
     try:
@@ -255,12 +230,12 @@ def test_a_new_session_without_auto_enable_keeps_the_boards_holding_until_a_disa
     rig.backend.start()
     rig.run(0.3)
     assert set(rig.states().values()) == {BoardState.READY}  # e-stop released, not enabled
-    assert _same(rig.plant.commands[-1][1], HELD)  # not enabling is no release
-    assert _diag(rig, "safety").message == "disabled (enable to arm)"
+    assert same_command(rig.plant.commands[-1][1], HELD)  # not enabling is no release
+    assert rig.diag("safety").message == "disabled (enable to arm)"
     rig.backend.set_enabled(False)
     rig.run(0.1)
-    assert _same(rig.plant.commands[-1][1], RobotCommand.zero())
-    assert "released" in _diag(rig, "safety").message
+    assert same_command(rig.plant.commands[-1][1], RobotCommand.zero())
+    assert "released" in rig.diag("safety").message
 
 
 # --- the explicit release ---------------------------------------------------------------------
@@ -270,28 +245,30 @@ def test_disable_is_the_one_release_also_during_an_e_stop(rig):
     rig.run(0.3)
     rig.backend.set_e_stop(True)
     rig.run(0.2)
-    assert _same(rig.plant.commands[-1][1], HELD)
+    assert same_command(rig.plant.commands[-1][1], HELD)
     t0 = rig.plant.t
     rig.backend.set_enabled(False)
     rig.run(0.1)
     assert set(rig.states().values()) == {BoardState.ESTOP}
-    assert _same(rig.plant.commands[-1][1], RobotCommand.zero())  # SetState(IDLE) dropped the hold
-    assert _diag(rig, "safety").message == "e-stop latched"  # no longer holding
+    assert same_command(
+        rig.plant.commands[-1][1], RobotCommand.zero()
+    )  # SetState(IDLE) dropped the hold
+    assert rig.diag("safety").message == "e-stop latched"  # no longer holding
     assert {v["Request"] for _, v in rig.seen("SEA_J2", "SetState", since=t0 - 1e-9)} == {"IDLE"}
     sent = rig.seen("SEA_J2", "SeaCmd", since=t0 + 0.01)
     assert sent and all(v["Torque"] == 0.0 for _, v in sent)  # zeros once disabled
     rig.backend.set_e_stop(False)
     rig.run(0.2)
     assert set(rig.states().values()) == {BoardState.READY}
-    assert _same(rig.plant.commands[-1][1], RobotCommand.zero())
+    assert same_command(rig.plant.commands[-1][1], RobotCommand.zero())
     rig.backend.set_enabled(True)
     rig.run(0.2)
     assert set(rig.states().values()) == {BoardState.ENABLED}
-    assert _same(rig.plant.commands[-1][1], MOVE)
+    assert same_command(rig.plant.commands[-1][1], MOVE)
     rig.backend.set_enabled(False)  # from ENABLED: IDLE -> READY, off
     rig.run(0.1)
     assert set(rig.states().values()) == {BoardState.READY}
-    assert _same(rig.plant.commands[-1][1], RobotCommand.zero())
+    assert same_command(rig.plant.commands[-1][1], RobotCommand.zero())
 
 
 def test_a_board_fault_that_cannot_hold_releases_that_board_only(rig):
@@ -301,8 +278,8 @@ def test_a_board_fault_that_cannot_hold_releases_that_board_only(rig):
     last = rig.plant.commands[-1][1]
     assert np.array_equal(last.sea.effort, [0.0, -0.2])  # SEA_J2 released, SEA_J3 carries on
     assert rig.backend.boards["SEA_J2"].lost
-    assert "FAULT OVERCURRENT" in _diag(rig, "board SEA_J2").message
-    assert "released until re-enabled" in _diag(rig, "board SEA_J2").message
+    assert "FAULT OVERCURRENT" in rig.diag("board SEA_J2").message
+    assert "released until re-enabled" in rig.diag("board SEA_J2").message
     rig.backend.set_enabled(True)
     rig.run(0.1)
     assert rig.states()["SEA_J2"] is BoardState.ENABLED
@@ -326,11 +303,11 @@ def test_commands_outside_the_dbc_ranges_are_clamped_and_reported(rig):
     assert np.allclose(last.sea.effort, [1.0, -1.0])
     clamps = rig.backend.clamps
     assert clamps[("M1_DriveCmd", "VelLeft")] > 10 and clamps[("SEA_J3_SeaCmd", "Torque")] > 10
-    diag = _diag(rig, "protocol")
+    diag = rig.diag("protocol")
     assert diag.level is Level.WARN and diag.values["clamped.M1_DriveCmd.VelLeft"] != "0"
 
 
-def test_unknown_ids_and_wrong_dlc_on_the_bus_are_counted_and_ignored(rig):
+def test_unknown_ids_wrong_dlc_and_bad_crc_on_the_bus_are_counted_and_ignored(rig):
     rig.run(0.3)
     other = can.Bus(interface="virtual", channel=rig.channel)
     hb = rig.backend.codec.arbitration_id("M1", "Heartbeat")
@@ -339,37 +316,47 @@ def test_unknown_ids_and_wrong_dlc_on_the_bus_are_counted_and_ignored(rig):
             (0x7FF, b"\x00" * 8),
             (0x3E1, b"\x01"),
             (hb, b"\x04\x00"),
-            (hb, b"\x04\x00\x00\x00\x00"),
+            (hb, b"\x04\x00\x00\x00\x00\x00"),
+            (hb, b"\x04\x00\x00\x01\x00"),  # ESTOP, counter 1, CRC 0: not its CRC
         ]:
             other.send(can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False))
         rig.run(0.1)
     finally:
         other.shutdown()
     stats = rig.backend.codec.stats
-    assert (stats.unknown_id, stats.bad_dlc) == (2, 2)
+    assert (stats.unknown_id, stats.bad_dlc, stats.bad_crc) == (2, 2, 1)
     assert (
         rig.backend.boards["M1"].state is BoardState.ENABLED
     )  # the bad heartbeats changed nothing
-    assert _diag(rig, "protocol").level is Level.WARN
-    assert rig.emulator.boards["M1"].rx_errors == 2  # the board saw the bad frames too
+    assert rig.diag("protocol").level is Level.WARN
+    assert rig.emulator.boards["M1"].rx_errors == 3  # the board saw the bad frames too
 
 
 # --- the firmware watchdog --------------------------------------------------------------------
 
 
+CODEC = Codec.from_file()
+_COUNTERS = defaultdict(itertools.count)  # kind -> the host's E2E counter
+
+
 def _board(**kw):
     args = {"boot_time_s": 0.05, "heartbeat_timeout_s": 0.3, "setpoint_timeout_s": 0.1} | kw
-    from crawler_hw_bridge.codec import Codec
-
-    return EmulatedBoard("SEA_J2", Codec.from_file(), torque_constants(), 0.0, **args)
+    return EmulatedBoard("SEA_J2", CODEC, torque_constants(), 0.0, **args)
 
 
 def _frame(kind, **values):
-    return Decoded("SEA_J2" if kind not in ("Heartbeat", "EStop") else "Host", kind, values)
+    """A decoded host frame to SEA_J2 (protected kinds carry the next E2E counter)."""
+    board = "SEA_J2" if kind not in ("Heartbeat", "EStop") else "Host"
+    counter = next(_COUNTERS[kind]) % 16 if CODEC.protected(board, kind) else None
+    return Decoded(board, kind, values, counter)
 
 
 def _enable(board, t):
+    """Heartbeat, a valid (E2E) setpoint stream, then ENABLE at ``t``."""
     board.receive(_frame("Heartbeat", Counter=1), t)
+    n = CODEC.e2e_config.recovery_frames
+    for k in range(n):
+        board.receive(_frame("SeaCmd", Torque=0.0), t - 0.005 * (n - 1 - k))
     board.tick(t)
     board.receive(_frame("SetState", Request="ENABLE"), t)
     assert board.state is BoardState.ENABLED
@@ -480,19 +467,21 @@ def test_host_silence_trips_every_board_into_a_hold_and_the_host_sees_the_latche
     t0 = rig.plant.t
     rig.run(0.2, host=False)
     assert {b.fault for b in rig.emulator.boards.values()} == {Fault.SETPOINT_TIMEOUT}
-    assert all(_same(c, HELD) for _, c in rig.plant.commands[-10:])
+    assert all(same_command(c, HELD) for _, c in rig.plant.commands[-10:])
     rig.run(0.2)
     assert set(rig.states().values()) == {BoardState.FAULT}
     assert all(link.lost for link in rig.backend.boards.values())
     assert all(link.fault_reports == 1 for link in rig.backend.boards.values())
-    assert all(_same(c, HELD) for _, c in rig.plant.commands[-10:])  # the host does not release
+    assert all(
+        same_command(c, HELD) for _, c in rig.plant.commands[-10:]
+    )  # the host does not release
     rig.backend.set_enabled(True)
     rig.run(0.2)
     assert set(rig.states().values()) == {BoardState.ENABLED}  # ENABLE cleared the latches
     requests = {v["Request"] for _, v in rig.seen("M1", "SetState", since=t0)}
     assert requests == {"ENABLE"}  # no IDLE: the latch is cleared without a release
-    assert _plant_velocity(rig, "m1_drive_left") == 2.0
-    assert np.allclose(_torques_since(rig, t0), TORQUES)  # held throughout, never released
+    assert rig.plant_velocity("m1_drive_left") == 2.0
+    assert np.allclose(rig.torques_since(t0), TORQUES)  # held throughout, never released
 
 
 # --- fault injection --------------------------------------------------------------------------
@@ -522,7 +511,7 @@ def test_corrupted_payloads_are_rejected_and_total_corruption_goes_stale(rig):
     assert stats.bad_dlc + stats.out_of_range + stats.unknown_id > 20
     state = rig.backend.read().state
     assert np.all(np.isfinite(state.position)) and np.all(np.isfinite(state.effort))
-    assert _diag(rig, "protocol").level is Level.WARN
+    assert rig.diag("protocol").level is Level.WARN
     rig.emulator.corrupt_payloads("SEA_J2", 1.0)
     rig.run(0.2)
     assert rig.backend.boards["SEA_J2"].stale
@@ -547,7 +536,7 @@ def test_forced_bus_off_is_detected_reported_and_recovered_with_backoff(rig):
     rig.run(0.05)
     bus = rig.backend.bus
     assert bus.health is BusHealth.BUS_OFF
-    assert _diag(rig, "bus").level is Level.ERROR and "BUS_OFF" in _diag(rig, "bus").message
+    assert rig.diag("bus").level is Level.ERROR and "BUS_OFF" in rig.diag("bus").message
     attempts = []
     while rig.plant.t < t0 + 2.0:
         before = bus.stats.reopen_attempts
@@ -562,12 +551,12 @@ def test_forced_bus_off_is_detected_reported_and_recovered_with_backoff(rig):
     # the boards lost the host for > 0.1 s: latched SETPOINT_TIMEOUT, holding until re-enabled
     assert set(rig.states().values()) == {BoardState.FAULT}
     assert all(link.lost for link in rig.backend.boards.values())
-    assert _same(rig.plant.commands[-1][1], HELD)
+    assert same_command(rig.plant.commands[-1][1], HELD)
     rig.backend.set_enabled(True)
     rig.run(0.2)
     assert set(rig.states().values()) == {BoardState.ENABLED}
-    assert _diag(rig, "bus").level is Level.OK
-    assert np.allclose(_torques_since(rig, t0), TORQUES)
+    assert rig.diag("bus").level is Level.OK
+    assert np.allclose(rig.torques_since(t0), TORQUES)
 
 
 def test_spring_estimates_take_the_typed_robot_section():

@@ -127,7 +127,7 @@ def test_receive_failures_count_too_and_never_raise():
     assert bus.stats.rx_failed == 2 and bus.health is BusHealth.BUS_OFF
 
 
-def test_error_frames_drive_error_passive_and_bus_off():
+def test_error_frames_drive_error_passive_and_report_bus_off():
     clock, broken = Clock(), [False]
     bus, made = _bus(clock, broken, passive_clear_s=1.0)
     passive = can.Message(
@@ -154,10 +154,68 @@ def test_error_frames_drive_error_passive_and_bus_off():
     assert bus.health is BusHealth.ACTIVE
     made[-1].inbox.append(can.Message(is_error_frame=True, arbitration_id=CAN_ERR_BUSOFF))
     bus.receive()
-    assert bus.health is BusHealth.BUS_OFF and bus.stats.error_frames == 4
+    assert bus.health is BusHealth.BUS_OFF_REPORTED and bus.stats.error_frames == 4
+    assert bus.is_open and bus.stats.bus_off_reports == 1  # a report, not yet bus-off
+
+
+BUS_OFF_FRAME = can.Message(is_error_frame=True, arbitration_id=CAN_ERR_BUSOFF)
+DATA_FRAME = can.Message(arbitration_id=0x21, data=b"\x01\x00\x00\x00\x00")
+
+
+def test_a_bus_off_report_is_refuted_by_a_data_frame_and_the_bus_stays_open():
+    clock, broken = Clock(), [False]
+    bus, made = _bus(clock, broken)
+    made[-1].inbox += [BUS_OFF_FRAME]
+    assert bus.receive() == [] and bus.health is BusHealth.BUS_OFF_REPORTED
+    assert bus.send(0x10, b"\x01")  # the host goes on sending (the backend sends the hold)
+    made[-1].inbox += [DATA_FRAME]
+    assert [m.arbitration_id for m in bus.receive()] == [0x21]
+    assert bus.health is BusHealth.ACTIVE and len(made) == 1  # never closed
+    assert (bus.stats.bus_off_reports, bus.stats.bus_off_refuted) == (1, 1)
+    assert bus.stats.bus_off_events == 0 and "refuted" in bus.last_error
+    made[-1].inbox += [BUS_OFF_FRAME, DATA_FRAME]  # a forged frame among the traffic
+    bus.receive()
+    assert bus.health is BusHealth.ACTIVE and bus.stats.bus_off_refuted == 2
+
+
+def test_a_bus_off_report_is_confirmed_by_failing_sends():
+    clock, broken = Clock(), [False]
+    bus, made = _bus(clock, broken, error_threshold=3)
+    made[-1].inbox += [BUS_OFF_FRAME]
+    bus.receive()
+    broken[0] = True  # the controller really is off the bus
+    for _ in range(3):
+        assert not bus.send(0x10, b"\x01")
+    assert bus.health is BusHealth.BUS_OFF and not bus.is_open
+    broken[0] = False
     clock.t += 0.1
     bus.service()
     assert bus.health is BusHealth.ACTIVE and bus.stats.reopens == 1
+
+
+@pytest.mark.parametrize(
+    ("state", "health"),
+    [
+        (can.BusState.ACTIVE, BusHealth.ACTIVE),
+        (can.BusState.PASSIVE, BusHealth.ERROR_PASSIVE),
+        (can.BusState.ERROR, BusHealth.BUS_OFF),
+    ],
+)
+def test_an_interface_that_reports_its_state_decides_a_bus_off_report_at_once(state, health):
+    clock, states = Clock(), [can.BusState.ACTIVE]
+    made: list[StatefulBus] = []
+
+    def opener():
+        made.append(StatefulBus([False], states))
+        return made[-1]
+
+    bus = CanBus(opener, clock, backoff_initial_s=0.1)
+    bus.open()
+    states[0] = state
+    made[-1].inbox.append(BUS_OFF_FRAME)
+    bus.receive()  # decided within the same receive, before the backend sends anything
+    assert bus.health is health
+    assert bus.stats.bus_off_refuted == (health is not BusHealth.BUS_OFF)
 
 
 def test_interface_state_is_polled_when_the_interface_reports_one():

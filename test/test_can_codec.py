@@ -1,4 +1,5 @@
-"""The CAN protocol as data: the DBC's consistency, codec round trips, clamping, rejection, load."""
+"""The CAN protocol as data: the DBC's consistency, codec round trips, clamping, rejection, load.
+(The E2E counter and CRC: test_can_e2e.py.)"""
 
 import math
 import re
@@ -6,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from crawler_hw_bridge.busload import bus_load, frame_bits, schedule
 from crawler_hw_bridge.codec import (
     HOST,
     BoardState,
@@ -14,10 +16,8 @@ from crawler_hw_bridge.codec import (
     EStopAction,
     Fault,
     Request,
-    bus_load,
-    frame_bits,
-    schedule,
 )
+from crawler_hw_bridge.e2e import COUNTER_SIGNAL, CRC_SIGNAL, E2ELayout
 from crawler_hw_bridge.errors import CanInitError
 from crawler_hw_bridge.wiring import BOARDS, WIRING, torque_constants
 from crawler_model.config import load_robot_file, node_parameters
@@ -35,9 +35,12 @@ def _split(name: str) -> tuple[str, str]:
 
 
 def _values(message, fraction: float) -> dict:
-    """Signal values at ``fraction`` of each range (enumerations: a choice by fraction)."""
+    """Signal values at ``fraction`` of each range (enumerations: a choice by fraction), without
+    the E2E signals (the codec fills them)."""
     out = {}
     for sig in message.signals:
+        if E2ELayout.of(message) is not None and sig.name in (COUNTER_SIGNAL, CRC_SIGNAL):
+            continue
         if sig.choices:
             names = [str(v) for v in sig.choices.values()]
             out[sig.name] = names[int(fraction * (len(names) - 1))]
@@ -163,7 +166,10 @@ def test_round_trip_every_frame(message, fraction):
     assert encoded.arbitration_id == message.frame_id
     decoded = CODEC.decode(encoded.arbitration_id, encoded.data)
     assert (decoded.board, decoded.kind) == (board, kind)
+    assert set(decoded.values) == set(values)
     for sig in message.signals:
+        if sig.name not in values:
+            continue
         if sig.choices:
             assert decoded.values[sig.name] == values[sig.name]
         else:  # quantised to the DBC resolution (encoder counts for positions)
@@ -192,7 +198,8 @@ def test_out_of_range_commands_are_clamped_and_reported(requested, applied):
     values = {"VelLeft": requested, "VelRight": 1.0, "TorqueFfLeft": 0.0, "TorqueFfRight": 0.0}
     encoded = codec.encode("M2", "DriveCmd", values)
     decoded = codec.decode(encoded.arbitration_id, encoded.data).values
-    assert decoded["VelLeft"] == pytest.approx(applied, abs=0.0005)
+    step = codec.message("M2", "DriveCmd").get_signal_by_name("VelLeft").scale
+    assert decoded["VelLeft"] == pytest.approx(applied, abs=step / 2)
     clamped = applied != requested
     assert [c.signal for c in encoded.clamps] == (["VelLeft"] if clamped else [])
     assert codec.stats.clamped == int(clamped)
@@ -210,10 +217,18 @@ def test_encode_with_missing_signal_is_a_programming_error():
 
 
 def _heartbeat() -> tuple[int, bytes]:
-    e = CODEC.encode(
-        "M3", "Heartbeat", {"State": "READY", "Fault": "NONE", "Counter": 1, "RxErrors": 0}
-    )
+    e = CODEC.encode("M3", "Heartbeat", {"State": "READY", "Fault": "NONE", "RxErrors": 0})
     return e.arbitration_id, e.data
+
+
+def _with_crc(board: str, kind: str, raw: dict) -> tuple[int, bytes]:
+    """A frame of raw signal values (any, in or out of range) that carries its correct CRC."""
+    message = CODEC.message(board, kind)
+    arbitration_id = CODEC.arbitration_id(board, kind)
+    data = bytearray(message.encode(raw | {"Counter": 0, "Crc": 0}, scaling=False, strict=False))
+    layout = E2ELayout.of(message)
+    data[layout.crc_byte] = layout.crc(arbitration_id, data)
+    return arbitration_id, bytes(data)
 
 
 @pytest.mark.parametrize(
@@ -223,11 +238,19 @@ def _heartbeat() -> tuple[int, bytes]:
         (lambda: (0x3E0 | 0x01, bytes(4)), "unknown_id"),  # heartbeat of an unknown node 31
         (lambda: (_heartbeat()[0], _heartbeat()[1][:3]), "bad_dlc"),
         (lambda: (_heartbeat()[0], _heartbeat()[1] + b"\0"), "bad_dlc"),
-        (lambda: (_heartbeat()[0], bytes([9, 0, 0, 0])), "out_of_range"),  # State 9: no choice
-        (
-            lambda: (CODEC.arbitration_id("M1", "DriveVelCurrent"), bytes([0xFF, 0x7F]) + bytes(6)),
+        (lambda: (_heartbeat()[0], bytes([1, 0, 0, 0, 0])), "bad_crc"),
+        (  # State 9: no choice
+            lambda: _with_crc("M3", "Heartbeat", {"State": 9, "Fault": 0, "RxErrors": 0}),
             "out_of_range",
-        ),  # 32.767 rad/s > DBC maximum 30
+        ),
+        (  # 8191 * 0.004 = 32.764 rad/s > DBC maximum 30
+            lambda: _with_crc(
+                "M1",
+                "DriveVelCurrent",
+                {"VelLeft": 8191, "VelRight": 0, "CurrentLeft": 0, "CurrentRight": 0},
+            ),
+            "out_of_range",
+        ),
     ],
 )
 def test_invalid_frames_are_counted_and_ignored(frame, counter):
@@ -251,9 +274,7 @@ def test_non_data_frames_are_counted_and_ignored(flag):
 
 def test_node_ids_can_rebase_a_board_keeping_layout_and_cmd_id():
     codec = Codec.from_file(node_ids={"M2": 17})
-    encoded = codec.encode(
-        "M2", "Heartbeat", {"State": "BOOT", "Fault": "NONE", "Counter": 0, "RxErrors": 0}
-    )
+    encoded = codec.encode("M2", "Heartbeat", {"State": "BOOT", "Fault": "NONE", "RxErrors": 0})
     assert encoded.arbitration_id == 17 << 5 | (CODEC.arbitration_id("M2", "Heartbeat") & 0x1F)
     assert codec.decode(encoded.arbitration_id, encoded.data).board == "M2"
     assert codec.decode(CODEC.arbitration_id("M2", "Heartbeat"), encoded.data) is None

@@ -3,17 +3,22 @@ emulated boards) on the pybullet SimBackend, the robot clamped by its SEAs in th
 glossy pipe (μ 0.55). Through an e-stop, the host going silent, a bus-off of the host and the
 host's shutdown the boards hold (drives at zero speed with their feed-forward, SEAs at their
 torque setpoints) and the robot stays put for 10 s; an explicit disable releases and it falls.
+Mid-climb, a 0.5 s bus-off holds it within 5 mm (the boards' HOLD on their E2E timeout), and a
+forged bus-off error frame drops nothing.
 """
 
 from collections.abc import Callable
 
+import can
 import numpy as np
 import pytest
 
 from crawler_bringup.closed_loop import HEADLINE_SEA_SCHEDULE
 from crawler_can_emulated.backend import EmulatedCanBackend
 from crawler_control.sea_control import scheduled_setpoints
+from crawler_hw_bridge.bus import CAN_ERR_BUSOFF, BusHealth
 from crawler_hw_bridge.codec import BoardState, Fault
+from crawler_hw_bridge.wiring import WIRING
 from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand
 from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS, SEA_MOTORS
 from crawler_sim_bridge.backend import SimBackend
@@ -24,7 +29,9 @@ SETTLE_S = 1.0  # the robot settles into its clamp (~4 mm) before the drift is m
 HOLD_S = 10.0
 SAMPLE_S = 0.25
 MAX_DRIFT_M = 0.005
-TORQUE_STEP_NM = 1e-4  # DBC resolution of the torque signals
+CLIMB_MPS = 0.1
+CLIMB_S = 1.0
+BUS_OFF_S = 0.5
 
 
 def _clamped() -> tuple[EmulatedCanBackend, RobotCommand]:
@@ -68,6 +75,13 @@ def _hold_and_measure(backend: EmulatedCanBackend, command: RobotCommand | None)
         _run(backend, SAMPLE_S, command)
         drift = max(drift, abs(_axial_m(backend) - z0))
     return drift
+
+
+def _torque_step_nm(backend: EmulatedCanBackend, joint: str) -> float:
+    """The DBC resolution of ``joint``'s torque command signal, Nm."""
+    w = next(w for w in WIRING if w.joint == joint)
+    sig = backend.can.codec.message(w.board, w.command_effort.kind)
+    return sig.get_signal_by_name(w.command_effort.signal).scale
 
 
 def _board_outputs(backend: EmulatedCanBackend) -> dict[str, dict[str, float]]:
@@ -121,12 +135,12 @@ def test_the_boards_hold_the_clamped_robot_in_the_vertical_pipe(event: Event, st
         outputs = _board_outputs(backend)
         for k, motor in enumerate(SEA_MOTORS):  # the SEAs keep their torque setpoints
             assert outputs[motor]["effort"] == pytest.approx(
-                command.sea.effort[k], abs=TORQUE_STEP_NM
+                command.sea.effort[k], abs=_torque_step_nm(backend, motor) / 2
             )
         for j, joint in enumerate(MODULE_ACTUATORS):  # zero speed, the feed-forward kept
             assert outputs[joint]["velocity"] == 0.0
             assert outputs[joint]["effort"] == pytest.approx(
-                command.module.effort[j], abs=TORQUE_STEP_NM
+                command.module.effort[j], abs=_torque_step_nm(backend, joint) / 2
             )
         assert drift < MAX_DRIFT_M, f"drifted {drift * 1e3:.2f} mm"
         assert backend.plant.robot_in_pipe()
@@ -147,4 +161,69 @@ def test_an_explicit_disable_releases_and_the_robot_falls():
         assert all(out == {"velocity": 0.0, "effort": 0.0} for out in outputs.values())
         assert _axial_m(backend) - z0 < -0.05  # unclamped, it slides down the pipe
     finally:
+        backend.stop()
+
+
+def _climb(backend: EmulatedCanBackend, command: RobotCommand) -> RobotCommand:
+    """``command`` with the drives crawling up at CLIMB_MPS."""
+    sprocket = CLIMB_MPS / backend.plant.model.robot.sprocket_radius_m
+    velocity = np.array([sprocket if j in DRIVE_JOINTS else 0.0 for j in MODULE_ACTUATORS])
+    return RobotCommand(ModuleCommand(velocity=velocity, effort=command.module.effort), command.sea)
+
+
+def _track(backend: EmulatedCanBackend, seconds: float, command: RobotCommand):
+    """Run ``seconds`` exchange by exchange; (axial displacement at each, m, and the smallest
+    SEA torque the boards applied, Nm)."""
+    z0, moved, sea = _axial_m(backend), [], []
+    for _ in range(round(seconds / backend.exchange_period_s)):
+        _run(backend, backend.exchange_period_s, command)
+        moved.append(_axial_m(backend) - z0)
+        outputs = _board_outputs(backend)
+        sea.append(min(abs(outputs[m]["effort"]) for m in SEA_MOTORS))
+    return np.array(moved), min(sea)
+
+
+def test_a_bus_off_mid_climb_holds_the_robot_within_5_mm():
+    backend, command = _clamped()
+    try:
+        climb = _climb(backend, command)
+        climbed, _ = _track(backend, CLIMB_S, climb)
+        assert climbed[-1] > 0.3 * CLIMB_MPS * CLIMB_S  # it is climbing (from rest)
+        t0 = backend.now_s()
+        backend.emulator.force_bus_off(BUS_OFF_S)
+        moved, sea_min = _track(backend, HOLD_S, climb)  # the controllers carry on commanding
+        boards = backend.emulator.boards.values()
+        # each board held within 3 cycles of its command frames, long before its watchdog
+        first = [next(t for t in b.transitions if t.time_s >= t0) for b in boards]
+        assert all(t.new is BoardState.HOLD and t.time_s - t0 <= 0.035 for t in first), first
+        assert {(b.state, b.fault) for b in boards} == {(BoardState.FAULT, Fault.SETPOINT_TIMEOUT)}
+        assert all(b.holding for b in boards) and sea_min > 0.05  # the SEAs kept clamping
+        bus = backend.can.bus
+        assert bus.stats.bus_off_events >= 1 and bus.health is BusHealth.ACTIVE  # re-opened
+        assert all(link.lost for link in backend.can.boards.values())  # held until re-enabled
+        drift = float(np.max(np.abs(moved)))
+        assert drift < MAX_DRIFT_M, f"drifted {drift * 1e3:.2f} mm"
+        assert backend.plant.robot_in_pipe()
+    finally:
+        backend.stop()
+
+
+def test_a_forged_bus_off_error_frame_mid_climb_drops_nothing():
+    backend, command = _clamped()
+    forger = can.Bus(interface="virtual", channel=backend.emulator.channel)
+    try:
+        climb = _climb(backend, command)
+        _track(backend, CLIMB_S, climb)
+        forger.send(can.Message(arbitration_id=CAN_ERR_BUSOFF, is_error_frame=True, dlc=8))
+        moved, sea_min = _track(backend, 1.0, climb)
+        bus = backend.can.bus
+        assert (bus.stats.bus_off_reports, bus.stats.bus_off_refuted) == (1, 1)
+        assert bus.stats.bus_off_events == 0 and bus.health is BusHealth.ACTIVE
+        boards = backend.emulator.boards.values()
+        assert {b.state for b in boards} == {BoardState.ENABLED}
+        assert all(t.new is not BoardState.FAULT for b in boards for t in b.transitions)
+        assert sea_min > 0.05  # the SEAs never let go
+        assert moved[-1] == pytest.approx(CLIMB_MPS, rel=0.2)  # it climbed on
+    finally:
+        forger.shutdown()
         backend.stop()

@@ -101,12 +101,19 @@ def test_every_joint_and_the_imu_arrive_over_can_as_the_plant_measures_them():
     try:
         over_can, truth = emulated.read(), emulated.plant.read()
         kt = torque_constants()
-        current_step = 1e-4  # A, the DBC resolution of every current signal
-        effort_tol = [current_step * kt[w.actuator] if w.actuator else 1e-9 for w in _by_joint()]
+        codec = emulated.can.codec
+        rows = _by_joint()
+
+        def step(w, ref):  # the DBC resolution of a wired signal
+            return codec.message(w.board, ref.kind).get_signal_by_name(ref.signal).scale
+
+        effort_tol = [step(w, w.current) * kt[w.actuator] / 2 if w.actuator else 1e-9 for w in rows]
+        velocity_tol = [step(w, w.velocity) / 2 + 1e-9 for w in rows]
+        quat_step = codec.message("M2", "ImuQuat").get_signal_by_name("W").scale
         assert np.allclose(over_can.state.position, truth.state.position, atol=1e-9)
-        assert np.allclose(over_can.state.velocity, truth.state.velocity, atol=5e-4)
+        assert np.all(np.abs(over_can.state.velocity - truth.state.velocity) <= velocity_tol)
         assert np.all(np.abs(over_can.state.effort - truth.state.effort) <= effort_tol)
-        assert np.allclose(over_can.imu.orientation, truth.imu.orientation, atol=1e-4)
+        assert np.allclose(over_can.imu.orientation, truth.imu.orientation, atol=quat_step)
         assert np.allclose(
             over_can.imu.linear_acceleration, truth.imu.linear_acceleration, atol=1e-3
         )

@@ -12,11 +12,18 @@ explicit disable releases. Safety rules:
   explicit :meth:`set_enabled` (False).
 - No board is enabled before every board has reported READY (fresh heartbeat, watchdog
   configuration acknowledged); ``auto_enable`` then enables them, else :meth:`set_enabled`.
+- The boards' measurement and heartbeat frames are E2E-checked (counter, CRC; positions also
+  for plausibility, `crawler_hw_bridge.host_rx`): a rejected frame is counted and ignored, and
+  while any of a board's streams is invalid (a rejected frame, or frames missing for
+  ``E2EMaxDeltaCounter`` + ½ cycles) the board is sent the hold, until each has passed
+  ``E2ERecoveryFrames`` checks in a row. While the bus is off, or reported off by an error frame
+  that is neither confirmed nor refuted yet, every board gets the hold.
 - A board silent for more than ``rx_timeout_s`` is stale: it is sent the hold, ``/diagnostics``
   reports it STALE, and its joints keep their last values.
-- A board that leaves ENABLED without being asked (fault, watchdog, reboot, stale) is *lost*:
-  the hold until an explicit :meth:`set_enabled` (True), whose ENABLE also clears a latched
-  fault (the board resumes from its hold). The other boards continue.
+- A board in HOLD (its command frames failed the E2E check) is sent the hold and returns by
+  itself. A board that leaves ENABLED/HOLD without being asked (fault, watchdog, reboot, stale)
+  is *lost*: the hold until an explicit :meth:`set_enabled` (True), whose ENABLE also clears a
+  latched fault (the board resumes from its hold). The other boards continue.
 - :meth:`set_e_stop` sends the broadcast e-stop frame at once and every 100 ms while latched;
   :meth:`stop` sends it too (the node's shutdown, also on SIGINT, calls :meth:`stop`): the
   boards hold.
@@ -30,11 +37,10 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import can
-import numpy as np
 
 from crawler_hw_bridge.bus import BusHealth, CanBus, bus_opener
 from crawler_hw_bridge.codec import (
@@ -48,7 +54,9 @@ from crawler_hw_bridge.codec import (
     Request,
 )
 from crawler_hw_bridge.config import CanConfig
+from crawler_hw_bridge.e2e import ACCEPTED
 from crawler_hw_bridge.errors import CanInitError, CanTimeoutError
+from crawler_hw_bridge.host_rx import Feedback, SpringModel
 from crawler_hw_bridge.host_status import (
     BoardLink,
     SafetyFlags,
@@ -59,17 +67,12 @@ from crawler_hw_bridge.host_status import (
 )
 from crawler_hw_bridge.wiring import (
     BOARDS,
-    IMU_BOARD,
-    IMU_SIGNALS,
-    SPRING_JOINT_BOARDS,
-    WIRING,
     command_signals,
-    torque_constants,
 )
 from crawler_model.config import RobotSpec, load_robot_file, resolve_config
 from crawler_msgs_py.backend import Backend, BackendSample
-from crawler_msgs_py.messages import Diagnostic, ImuState, RobotCommand, RobotState
-from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, SEA_JOINTS, SEA_MOTORS
+from crawler_msgs_py.messages import Diagnostic, RobotCommand
+from crawler_msgs_py.names import MODULE_ACTUATORS, SEA_MOTORS
 
 _LOG = logging.getLogger("crawler_hw_bridge")
 #: How long a clamp or a rejected frame keeps the protocol diagnostic at WARN, s.
@@ -79,7 +82,8 @@ PROTOCOL_WARN_HOLD_S = 1.0
 RELEASE_WINDOW_S = 1.0
 #: Shortest interval between two state/config requests to one board (until it answers), s.
 REQUEST_INTERVAL_S = 0.02
-SpringModel = tuple[Sequence[float], Sequence[float], Sequence[float]]
+_ENABLED = (BoardState.ENABLED, BoardState.HOLD)  # enabled: applying setpoints, or holding
+_HEALTHY = (BusHealth.ACTIVE, BusHealth.ERROR_PASSIVE)
 
 
 class CanBackend(Backend):
@@ -131,8 +135,6 @@ class CanBackend(Backend):
             raise CanInitError(f"DBC lacks board(s) {missing}")
         if robot is None:
             robot = load_robot_file().robot
-        self._kt = torque_constants(robot)
-        self._sea_k = robot.sea.spring_stiffness_nm_per_rad
         if spring_model is None:
             k_deg = robot.springs.stiffness_nm_per_deg
             spring_model = (
@@ -140,16 +142,14 @@ class CanBackend(Backend):
                 cfg.spring_preload_nm,
                 cfg.spring_reference_rad,
             )
-        self._spring = tuple(np.asarray(v, dtype=float) for v in spring_model)
+        self.feedback = Feedback(codec, robot, cfg.sea_zero_offset_rad, spring_model)
         self._clock = clock
         self._log_clock = log_clock if log_clock is not None else clock
         self._open_bus = open_bus or bus_opener(cfg.interface, cfg.channel, cfg.bitrate)
         self.bus: CanBus | None = None
         self.boards = {b: BoardLink(b, codec.node_ids[b]) for b in BOARDS}
         self._commands = {b: command_signals(b) for b in BOARDS}
-        self._values: dict[tuple[str, str, str], float] = {}  # (board, kind, signal) -> value
         self._command = RobotCommand.zero()
-        self._joint_index = {n: i for i, n in enumerate(ALL_JOINTS)}
         self._cmd_index = {n: i for i, n in enumerate(MODULE_ACTUATORS)}
         self._sea_index = {n: i for i, n in enumerate(SEA_MOTORS)}
         self._next_tx: dict[tuple[str, str], float] = {}
@@ -250,24 +250,7 @@ class CanBackend(Backend):
 
     def read(self) -> BackendSample:
         """Newest measurements (stale boards keep their last values; see diagnostics)."""
-        n = len(ALL_JOINTS)
-        pos, vel, eff = np.zeros(n), np.zeros(n), np.zeros(n)
-        for w in WIRING:
-            i = self._joint_index[w.joint]
-            pos[i] = self._value(w.board, w.position.kind, w.position.signal)
-            vel[i] = self._value(w.board, w.velocity.kind, w.velocity.signal)
-            if w.current is not None:
-                eff[i] = self._kt[w.actuator] * self._value(
-                    w.board, w.current.kind, w.current.signal
-                )
-        for k, joint in enumerate(SEA_JOINTS):
-            i, m = self._joint_index[joint], self._joint_index[f"{joint}_sea_motor"]
-            eff[i] = self._sea_k * (pos[m] - pos[i] - self.config.sea_zero_offset_rad[k])
-        stiffness, preload, reference = self._spring
-        for k, joint in enumerate(SPRING_JOINT_BOARDS):
-            i = self._joint_index[joint]
-            eff[i] = preload[k] - stiffness[k] * (pos[i] - reference[k])
-        return BackendSample(RobotState(self._clock(), pos, vel, eff), imu=self._imu())
+        return self.feedback.sample(self._clock())
 
     def write(self, command: RobotCommand) -> None:
         self._command = command
@@ -339,30 +322,15 @@ class CanBackend(Backend):
         return (
             self.armed
             and not self.e_stop_latched
+            and self.bus is not None
+            and self.bus.health in _HEALTHY
             and not link.lost
             and not link.stale
+            and not link.e2e_hold
             and link.state is BoardState.ENABLED
         )
 
     # --- receive ------------------------------------------------------------------------------
-
-    def _value(self, board: str, kind: str, signal: str) -> float:
-        return self._values.get((board, kind, signal), 0.0)
-
-    def _imu(self) -> ImuState | None:
-        parts = {}
-        for attr, (kind, signals) in IMU_SIGNALS.items():
-            keys = [(IMU_BOARD, kind, s) for s in signals]
-            if not all(k in self._values for k in keys):
-                return None
-            parts[attr] = np.array([self._values[k] for k in keys])
-        q = parts["orientation"]
-        norm = float(np.linalg.norm(q))
-        if norm < 0.5:  # not a rotation: the board sent no valid quaternion yet
-            return None
-        return ImuState(
-            self._clock(), q / norm, parts["angular_velocity"], parts["linear_acceleration"]
-        )
 
     def _on_frame(self, decoded: Decoded, now: float) -> None:
         link = self.boards.get(decoded.board)
@@ -370,6 +338,13 @@ class CanBackend(Backend):
             return
         if HOST in self.codec.message(decoded.board, decoded.kind).senders:
             return  # another host's command frame: not ours to interpret
+        status = self.feedback.check(decoded, now)
+        if status is not None and status not in ACCEPTED:
+            self._last_protocol_event_s = now
+            if now - link.last_e2e_log_s >= PROTOCOL_WARN_HOLD_S:
+                link.last_e2e_log_s = now
+                _LOG.error("board %s: %s frame %s: ignored", link.name, decoded.kind, status)
+            return
         link.last_rx_s = now
         kind, values = decoded.kind, decoded.values
         if kind == "Heartbeat":
@@ -395,8 +370,7 @@ class CanBackend(Backend):
                     self._config_value(key),
                 )
         else:
-            for signal, value in values.items():
-                self._values[(link.name, kind, signal)] = float(value)
+            self.feedback.store(decoded)
 
     def _on_state(self, link: BoardLink, state: BoardState, fault: Fault, now: float) -> None:
         old = link.state
@@ -406,12 +380,14 @@ class CanBackend(Backend):
         _LOG.info("board %s: %s -> %s (%s)", link.name, old, state, fault)
         if state is BoardState.BOOT:
             link.config_acked.clear()
+        if state is BoardState.HOLD:
+            _LOG.error("board %s in HOLD: its command frames failed the E2E check", link.name)
         if state is BoardState.FAULT:
             self._lose(link, f"FAULT {fault}")
-        elif old is BoardState.ENABLED and state is not BoardState.ENABLED:
+        elif old in _ENABLED and state not in _ENABLED:
             expected = self.e_stop_latched or not self.armed or self._stopped
             if not expected:
-                self._lose(link, f"left ENABLED: {state}")
+                self._lose(link, f"left {old}: {state}")
 
     def _lose(self, link: BoardLink, reason: str) -> None:
         if not link.lost:
@@ -436,12 +412,20 @@ class CanBackend(Backend):
                     now - link.last_rx_s,
                     self.config.rx_timeout_s,
                 )
-                if link.state is BoardState.ENABLED and self.armed:
+                if link.state in _ENABLED and self.armed:
                     self._lose(link, f"stale for more than {self.config.rx_timeout_s} s")
                 link.state = None  # unknown until its next heartbeat: never act on an old one
             elif not stale and link.stale and link.stale_events:
                 _LOG.warning("board %s heard again", link.name)
             link.stale = stale
+            invalid = self.feedback.e2e.reasons(link.name, now)
+            if invalid and not link.e2e_hold and not stale:
+                link.e2e_holds += 1
+                if self.bus.health in _HEALTHY:  # (a bus fault is logged as such)
+                    _LOG.error("board %s: frames invalid %s: sent the hold", link.name, invalid)
+            elif not invalid and link.e2e_hold and link.e2e_holds:
+                _LOG.warning("board %s: frames valid again", link.name)
+            link.e2e_hold, link.e2e_reasons = bool(invalid), invalid
         if (
             self.enable_requested
             and not self.armed
@@ -518,8 +502,8 @@ class CanBackend(Backend):
             return
         enabling = self.armed and not self.e_stop_latched and not link.lost
         request = None
-        if self.released:  # the explicit release, repeated until ENABLED/FAULT boards leave
-            if link.release_pending or link.state in (BoardState.ENABLED, BoardState.FAULT):
+        if self.released:  # the explicit release, repeated until enabled/FAULT boards leave
+            if link.release_pending or link.state in (*_ENABLED, BoardState.FAULT):
                 request = Request.IDLE
                 link.release_pending = False
         elif enabling and link.state in (BoardState.READY, BoardState.FAULT):
@@ -531,12 +515,16 @@ class CanBackend(Backend):
     def diagnostics(self) -> list[Diagnostic]:
         now = self._clock()
         recent = now - self._last_protocol_event_s <= PROTOCOL_WARN_HOLD_S
+        e2e = self.feedback.e2e
         out = [
-            bus_diagnostic(self.bus, self.config),
-            protocol_diagnostic(self.codec.stats, self.clamps, recent),
+            bus_diagnostic(self.bus, self.config, now),
+            protocol_diagnostic(self.codec.stats, e2e.totals(), self.clamps, recent),
             safety_diagnostic(self.boards.values(), self.safety_flags),
         ]
-        out += [board_diagnostic(link, now, self.safety_flags) for link in self.boards.values()]
+        out += [
+            board_diagnostic(link, now, self.safety_flags, e2e.stats[link.name])
+            for link in self.boards.values()
+        ]
         return out
 
     @property

@@ -5,8 +5,14 @@ on the robot, a ``virtual`` bus or a test double elsewhere), so nothing here kno
 name. :class:`CanBus` never blocks longer than ``tx_timeout_s`` per frame and never raises on a
 bus fault once open; it detects
 
-- bus-off: an error frame of class BUSOFF, ``bus.state == BusState.ERROR``, or
-  ``error_threshold`` send/receive failures in a row;
+- bus-off: ``bus.state == BusState.ERROR``, or ``error_threshold`` send/receive failures in a
+  row;
+- a bus-off *report*: an error frame of class BUSOFF. One frame proves nothing (anyone on a
+  virtual bus, or a faulty driver, can produce it), so the bus stays open and reports
+  BUS_OFF_REPORTED (the backend holds the robot meanwhile) until the report is confirmed — the
+  interface's state says ERROR, or sends/receives fail ``error_threshold`` times: bus-off — or
+  refuted: the interface reports another state, or a data frame arrives (a bus-off controller
+  receives nothing): ACTIVE again, the refuted report counted;
 - error-passive: an error frame with the controller's RX/TX-passive flags, or
   ``bus.state == BusState.PASSIVE`` (cleared by an error-active/restarted frame, a state
   report back to ACTIVE, or ``passive_clear_s`` without error frames),
@@ -45,6 +51,7 @@ CAN_ERR_CRTL_ACTIVE = 0x40
 class BusHealth(StrEnum):
     ACTIVE = "ACTIVE"
     ERROR_PASSIVE = "ERROR_PASSIVE"
+    BUS_OFF_REPORTED = "BUS_OFF_REPORTED"  # an error frame said bus-off; open, not yet confirmed
     BUS_OFF = "BUS_OFF"  # closed, waiting for the next re-open attempt
     CLOSED = "CLOSED"  # not opened yet, or closed by the user
 
@@ -59,6 +66,8 @@ class BusStats:
     tx_dropped: int = 0  # not attempted: bus off
     rx_failed: int = 0
     error_frames: int = 0
+    bus_off_reports: int = 0  # BUSOFF error frames
+    bus_off_refuted: int = 0  # ... that the interface state or arriving frames contradicted
     bus_off_events: int = 0
     error_passive_events: int = 0
     reopen_attempts: int = 0
@@ -127,6 +136,7 @@ class CanBus:
         self._next_reopen_s = 0.0
         self._opened_at_s = 0.0
         self._last_error_frame_s = -1e9
+        self.last_refuted_s = -1e9  # when a bus-off report was last refuted
 
     @property
     def is_open(self) -> bool:
@@ -216,11 +226,26 @@ class CanBus:
         cls = msg.arbitration_id
         flags = msg.data[1] if len(msg.data) > 1 else 0
         if cls & CAN_ERR_BUSOFF:
-            self._enter_bus_off(f"error frame: bus-off (class 0x{cls:03x})")
+            self._report_bus_off(f"error frame: bus-off (class 0x{cls:03x})")
         elif cls & CAN_ERR_RESTARTED or (cls & CAN_ERR_CRTL and flags & CAN_ERR_CRTL_ACTIVE):
             self._set_passive(False, "controller restarted / error-active")
         elif cls & CAN_ERR_CRTL and flags & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE):
             self._set_passive(True, f"error frame: controller error-passive (0x{flags:02x})")
+
+    def _report_bus_off(self, reason: str) -> None:
+        self.stats.bus_off_reports += 1
+        if self.health not in (BusHealth.ACTIVE, BusHealth.ERROR_PASSIVE):
+            return
+        self.last_error = reason
+        self.health = BusHealth.BUS_OFF_REPORTED
+        _LOG.error("CAN %s: holding until confirmed or refuted", reason)
+
+    def _refute(self, reason: str, passive: bool = False) -> None:
+        self.stats.bus_off_refuted += 1
+        self.last_refuted_s = self._clock()
+        self.health = BusHealth.ERROR_PASSIVE if passive else BusHealth.ACTIVE
+        self.last_error = f"bus-off report refuted: {reason}"
+        _LOG.warning("CAN %s", self.last_error)
 
     def service(self) -> None:
         """Poll the interface state and re-open a bus-off bus when its back-off has passed."""
@@ -232,20 +257,25 @@ class CanBus:
         if self._bus is None:
             return
         if _state_is_reported(self._bus):
-            try:
-                state = self._bus.state
-            except Exception as exc:  # an interface that cannot report its state is not fatal
-                self._failure("state", exc)
-                return
-            if state is can.BusState.ERROR:
-                self._enter_bus_off("interface reports BusState.ERROR")
-                return
-            self._set_passive(state is can.BusState.PASSIVE, f"interface reports {state.name}")
+            self._poll_state()
         elif (
             self.health is BusHealth.ERROR_PASSIVE
             and now - self._last_error_frame_s >= self.passive_clear_s
         ):
             self._set_passive(False, f"no error frames for {self.passive_clear_s} s")
+
+    def _poll_state(self) -> None:
+        try:
+            state = self._bus.state
+        except Exception as exc:  # an interface that cannot report its state is not fatal
+            self._failure("state", exc)
+            return
+        if state is can.BusState.ERROR:
+            self._enter_bus_off("interface reports BusState.ERROR")
+        elif self.health is BusHealth.BUS_OFF_REPORTED:
+            self._refute(f"interface reports {state.name}", state is can.BusState.PASSIVE)
+        else:
+            self._set_passive(state is can.BusState.PASSIVE, f"interface reports {state.name}")
 
     def _reopen(self, now: float) -> None:
         self.stats.reopen_attempts += 1
@@ -308,6 +338,14 @@ class CanBus:
             if msg.is_error_frame:
                 self._error_frame(msg)
                 continue
+            if self.health is BusHealth.BUS_OFF_REPORTED:
+                self._refute("a data frame arrived")
             self.stats.rx += 1
             frames.append(msg)
+        if (
+            self.health is BusHealth.BUS_OFF_REPORTED
+            and self._bus is not None
+            and _state_is_reported(self._bus)
+        ):
+            self._poll_state()  # confirm or refute at once, before anything is sent
         return frames

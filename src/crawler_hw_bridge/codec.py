@@ -8,14 +8,19 @@ enumerations and cycle times — comes from the DBC; this module only applies it
   the DBC's layout and command id.
 - Encoding clamps each signal to its DBC range (non-finite values become the safe 0) and reports
   every clamp; values are quantised by the DBC scaling (encoder counts for positions).
-- Decoding counts and ignores unknown ids, wrong DLCs, remote/error/extended frames and payloads
-  whose values fall outside the DBC range or enumeration; it never raises on bus input.
+- Decoding counts and ignores unknown ids, wrong DLCs, remote/error/extended frames, payloads
+  whose values fall outside the DBC range or enumeration and E2E-protected frames whose CRC
+  fails; it never raises on bus input.
+- E2E (`crawler_hw_bridge.e2e`): a message with ``Counter`` and ``Crc`` signals is protected.
+  Encoding fills both (the counter +1 per frame of the id, kept here; the CRC over the id and the
+  payload); decoding verifies the CRC and hands the counter to the receiver's check
+  (:attr:`Decoded.counter`); neither appears among the values.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -23,6 +28,7 @@ from pathlib import Path
 import cantools
 from cantools.database.can import Message
 
+from crawler_hw_bridge.e2e import COUNTER_SIGNAL, CRC_SIGNAL, E2EConfig, E2ELayout, E2EReceiver
 from crawler_hw_bridge.errors import CanInitError
 from crawler_model.config import resolve_config
 
@@ -40,6 +46,7 @@ class BoardState(StrEnum):
     ENABLED = "ENABLED"
     FAULT = "FAULT"
     ESTOP = "ESTOP"
+    HOLD = "HOLD"  # ENABLED, but its command frames stopped or failed the E2E check: holding
 
 
 class Fault(StrEnum):
@@ -116,11 +123,13 @@ class Decoded:
     """A valid frame: sender/recipient board (``Host`` for broadcasts), kind and SI values.
 
     Enumerated signals decode to their DBC choice name (a ``str``), the others to ``float``.
+    ``counter``: the E2E counter of a protected frame (its CRC has been verified), else None.
     """
 
     board: str
     kind: str
     values: dict[str, float | str]
+    counter: int | None = None
 
 
 @dataclass
@@ -134,10 +143,11 @@ class CodecStats:
     bad_dlc: int = 0
     out_of_range: int = 0
     not_data: int = 0  # remote, error or extended-id frames
+    bad_crc: int = 0  # E2E-protected frames whose CRC failed
 
     @property
     def rejected(self) -> int:
-        return self.unknown_id + self.bad_dlc + self.out_of_range + self.not_data
+        return self.unknown_id + self.bad_dlc + self.out_of_range + self.not_data + self.bad_crc
 
 
 @dataclass(frozen=True)
@@ -148,6 +158,7 @@ class _Entry:
     arbitration_id: int
     enums: dict[str, dict[int, str]] = field(default_factory=dict)  # signal -> raw -> name
     enum_raw: dict[str, dict[str, int]] = field(default_factory=dict)  # signal -> name -> raw
+    e2e: E2ELayout | None = None
 
 
 def default_dbc_path() -> Path:
@@ -187,6 +198,8 @@ class Codec:
         if len(set(self.node_ids.values())) != len(self.node_ids):
             raise CanInitError(f"node_ids: duplicate node ids {self.node_ids}")
         self.boards: tuple[str, ...] = tuple(sorted(self.node_ids, key=self.node_ids.get))
+        self.e2e_config = E2EConfig.from_dbc(db)
+        self._tx_counter: dict[int, int] = {}  # arbitration id -> last E2E counter sent
         self._by_name: dict[tuple[str, str], _Entry] = {}
         self._by_id: dict[int, _Entry] = {}
         for message in db.messages:
@@ -229,7 +242,8 @@ class Codec:
                 missing = sorted(required - set(enum_raw[sig.name]))
                 if missing:
                     raise CanInitError(f"{message.name}.{sig.name}: DBC lacks choices {missing}")
-        return _Entry(board, kind, message, arbitration_id, enums, enum_raw)
+        e2e = E2ELayout.of(message)
+        return _Entry(board, kind, message, arbitration_id, enums, enum_raw, e2e)
 
     @classmethod
     def from_file(
@@ -282,17 +296,42 @@ class Codec:
         sig = self.message(board, kind).get_signal_by_name(signal)
         return float(sig.minimum), float(sig.maximum)
 
+    def protected(self, board: str, kind: str) -> bool:
+        """True if ``board``'s ``kind`` frame carries the E2E counter and CRC."""
+        return self._by_name[(board, kind)].e2e is not None
+
+    def e2e_receiver(self, receiver: str) -> E2EReceiver:
+        """The E2E check of every protected frame ``receiver`` (``Host`` or a board) receives
+        (an event frame times out with the cycle time of its sender's heartbeat)."""
+        streams = {}
+        for e in self._by_id.values():
+            if e.e2e is None or receiver not in e.message.receivers:
+                continue
+            cycle_s = self.cycle_time_s(e.board, e.kind)
+            sender = e.message.senders[0]
+            heartbeat_s = self.cycle_time_s(HOST if sender == HOST else e.board, "Heartbeat")
+            streams[(e.board, e.kind)] = (e.e2e.modulus, cycle_s or heartbeat_s, bool(cycle_s))
+        return E2EReceiver(self.e2e_config, streams)
+
     # --- encode / decode ----------------------------------------------------------------------
 
-    def encode(self, board: str, kind: str, values: Mapping[str, float | str]) -> Encoded:
-        """Encode one frame from SI values (enumerations by choice name).
+    def encode(
+        self,
+        board: str,
+        kind: str,
+        values: Mapping[str, float | str],
+        counter: int | None = None,
+    ) -> Encoded:
+        """Encode one frame from SI values (enumerations by choice name). A protected frame gets
+        its E2E counter (``counter``, default: +1 on the last one sent with this id) and CRC.
 
         Raises:
             KeyError: unknown ``(board, kind)`` or a missing/extra signal (a programming error).
         """
         entry = self._by_name[(board, kind)]
         message = entry.message
-        names = {s.name for s in message.signals}
+        e2e = entry.e2e
+        names = {s.name for s in message.signals} - ({COUNTER_SIGNAL, CRC_SIGNAL} if e2e else set())
         if set(values) != names:
             raise KeyError(
                 f"{message.name}: signals {sorted(values)} given, expected {sorted(names)}"
@@ -300,6 +339,8 @@ class Codec:
         raw_values: dict[str, float] = {}
         clamps: list[Clamp] = []
         for sig in message.signals:
+            if sig.name not in names:
+                continue
             value = values[sig.name]
             if sig.name in entry.enum_raw:
                 raw_values[sig.name] = entry.enum_raw[sig.name][str(value)]
@@ -310,7 +351,14 @@ class Codec:
             if applied != value:
                 clamps.append(Clamp(message.name, sig.name, value, applied))
             raw_values[sig.name] = applied
-        data = message.encode(raw_values, scaling=True, padding=False, strict=False)
+        if e2e is not None:
+            if counter is None:
+                counter = (self._tx_counter.get(entry.arbitration_id, -1) + 1) % e2e.modulus
+            self._tx_counter[entry.arbitration_id] = counter
+            raw_values |= {COUNTER_SIGNAL: counter % e2e.modulus, CRC_SIGNAL: 0}
+        data = bytearray(message.encode(raw_values, scaling=True, padding=False, strict=False))
+        if e2e is not None:
+            data[e2e.crc_byte] = e2e.crc(entry.arbitration_id, data)
         self.stats.encoded += 1
         self.stats.clamped += len(clamps)
         return Encoded(entry.arbitration_id, bytes(data), tuple(clamps))
@@ -336,9 +384,19 @@ class Codec:
         if len(data) != message.length:
             self.stats.bad_dlc += 1
             return None
+        e2e = entry.e2e
+        if e2e is not None and data[e2e.crc_byte] != e2e.crc(arbitration_id, data):
+            self.stats.bad_crc += 1
+            return None
         decoded = message.decode(bytes(data), decode_choices=False, scaling=True)
+        counter = None
+        if e2e is not None:
+            counter = int(decoded.pop(COUNTER_SIGNAL))
+            del decoded[CRC_SIGNAL]
         values: dict[str, float | str] = {}
         for sig in message.signals:
+            if sig.name not in decoded:
+                continue
             raw = decoded[sig.name]
             if sig.name in entry.enums:
                 name = entry.enums[sig.name].get(int(raw))
@@ -354,63 +412,4 @@ class Codec:
                 return None
             values[sig.name] = value
         self.stats.decoded += 1
-        return Decoded(entry.board, entry.kind, values)
-
-
-# --- bus load ---------------------------------------------------------------------------------
-
-#: Bits of a classic CAN 2.0A frame outside the data field: SOF 1, id 11, RTR 1, IDE 1, r0 1,
-#: DLC 4, CRC 15, CRC delimiter 1, ACK slot 1, ACK delimiter 1, EOF 7, intermission 3.
-FRAME_OVERHEAD_BITS = 47
-#: Bits exposed to stuffing (SOF .. CRC) beyond the data field.
-STUFFED_REGION_BITS = 34
-
-
-def frame_bits(dlc: int, worst_case_stuffing: bool = True) -> int:
-    """Bits on the wire of an 11-bit data frame with ``dlc`` bytes.
-
-    Worst case: one stuff bit after every 4 bits following the first 5 equal bits of the
-    stuffed region, floor((34 + 8·dlc − 1) / 4) (Davis et al., 2007).
-    """
-    if not 0 <= dlc <= 8:
-        raise ValueError(f"dlc {dlc} not in 0..8")
-    bits = FRAME_OVERHEAD_BITS + 8 * dlc
-    if worst_case_stuffing:
-        bits += (STUFFED_REGION_BITS + 8 * dlc - 1) // 4
-    return bits
-
-
-@dataclass(frozen=True)
-class LoadLine:
-    """One periodic frame's share of the bus."""
-
-    message: str
-    dlc: int
-    rate_hz: float
-    bits_per_frame: int
-
-    @property
-    def bits_per_s(self) -> float:
-        return self.rate_hz * self.bits_per_frame
-
-
-def schedule(codec: Codec, worst_case_stuffing: bool = True) -> list[LoadLine]:
-    """Every frame that repeats on the bus (send type Cyclic or IfActive) at its DBC rate."""
-    lines = []
-    for entry in codec._by_id.values():
-        msg = entry.message
-        if msg.send_type in ("Cyclic", "IfActive") and msg.cycle_time:
-            lines.append(
-                LoadLine(
-                    msg.name,
-                    msg.length,
-                    1000.0 / msg.cycle_time,
-                    frame_bits(msg.length, worst_case_stuffing),
-                )
-            )
-    return sorted(lines, key=lambda line: line.message)
-
-
-def bus_load(lines: Iterable[LoadLine], bitrate: float) -> float:
-    """Fraction of the bus the lines occupy (0..1+) at ``bitrate`` bit/s."""
-    return sum(line.bits_per_s for line in lines) / bitrate
+        return Decoded(entry.board, entry.kind, values, counter)

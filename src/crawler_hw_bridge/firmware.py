@@ -2,20 +2,27 @@
 feedback schedule, speaking ``omnicrawler.dbc``::
 
     BOOT --boot_time_s--> READY --SetState(ENABLE), host heartbeat fresh--> ENABLED
-    ENABLED --heartbeat or setpoint watchdog--> FAULT   (latched: heartbeats and setpoints
-                                                         do not clear it)
+    ENABLED --a command stream fails its E2E check--> HOLD --all valid again--> ENABLED
+    ENABLED/HOLD --heartbeat or setpoint watchdog--> FAULT   (latched: heartbeats and
+                                                              setpoints do not clear it)
     FAULT --SetState(ENABLE), host heartbeat fresh--> ENABLED   (resumes from the hold)
-    ENABLED/FAULT --SetState(IDLE)--> READY
+    ENABLED/HOLD/FAULT --SetState(IDLE)--> READY
     any --EStop(STOP)--> ESTOP --EStop(RELEASE)--> READY
 
-The watchdogs latch moteus-style (fed by the host heartbeat and by each setpoint frame;
-ODrive-style, a setpoint stream that stops trips it even when heartbeats continue). The safe
-state holds the robot: a board that leaves ENABLED for ESTOP or a watchdog FAULT *holds* —
-drive and roll velocity loops at zero speed with their last torque feed-forward, the SEA its
-last torque setpoint — through ESTOP, FAULT and the READY after an e-stop release, until
-SetState(ENABLE) (the setpoints start from the hold) or SetState(IDLE), the one explicit
-release (actuators off). A fault of its own actuators (:meth:`EmulatedBoard.fail`) releases.
-Feedback values come from a plant sample; the bus itself is `crawler_hw_bridge.emulator`'s.
+Every cyclic command frame (and SetState) is E2E-checked (`crawler_hw_bridge.e2e`): a stream
+that times out (its frames stopped for ``E2EMaxDeltaCounter`` + ½ cycles, the host silent or
+bus-off) or delivers a repeated, out-of-sequence frame puts an ENABLED board in HOLD at once;
+it returns to ENABLED by itself once each of its command streams has passed
+``E2ERecoveryFrames`` checks in a row (the frame that completes it is applied). Only frames
+that pass feed the watchdogs, which run on in HOLD and latch moteus-style (fed by the host
+heartbeat and by each setpoint frame; ODrive-style, a setpoint stream that stops trips it even
+when heartbeats continue). The safe state holds the robot: a board in HOLD, or that leaves
+ENABLED for ESTOP or a watchdog FAULT, *holds* — drive and roll velocity loops at zero speed
+with their last torque feed-forward, the SEA its last torque setpoint — through HOLD, ESTOP,
+FAULT and the READY after an e-stop release, until it recovers from HOLD, SetState(ENABLE) (the
+setpoints start from the hold) or SetState(IDLE), the one explicit release (actuators off). A
+fault of its own actuators (:meth:`EmulatedBoard.fail`) releases. Feedback values come from a
+plant sample; the bus itself is `crawler_hw_bridge.emulator`'s.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ from typing import Any
 
 from crawler_hw_bridge.codec import (
     HOLDING_FAULTS,
+    HOST,
     BoardState,
     Codec,
     ConfigKey,
@@ -35,6 +43,7 @@ from crawler_hw_bridge.codec import (
     Fault,
     Request,
 )
+from crawler_hw_bridge.e2e import ACCEPTED
 from crawler_hw_bridge.wiring import IMU_BOARD, IMU_SIGNALS, WIRING, command_signals
 from crawler_msgs_py.backend import BackendSample
 from crawler_msgs_py.names import ALL_JOINTS
@@ -82,9 +91,9 @@ class EmulatedBoard:
             ConfigKey.SETPOINT_TIMEOUT: setpoint_timeout_s,
         }
         self.last_heartbeat_s = -math.inf
-        self.counter = 0
-        self.rx_errors = 0
+        self.rx_errors = 0  # bad frames received (undecodable or failing the E2E check)
         self.holding = False  # outside ENABLED: the actuators hold the last setpoints
+        self.e2e = codec.e2e_receiver(name)
         self.transitions: list[Transition] = []
         self._kt = torque_constants
         self._commands = command_signals(name)
@@ -115,9 +124,36 @@ class EmulatedBoard:
         it is one of `codec.HOLDING_FAULTS`; returns the FaultReport."""
         return self._trip(fault, 0.0, now_s)
 
+    def _hold(self, now_s: float, reason: str) -> None:
+        """HOLD: zero speed, the last torques kept."""
+        for kind, rows in self._commands.items():
+            for signal, _, attr in rows:
+                if attr == "velocity":
+                    self._setpoints[kind][signal] = 0.0
+        self.holding = True
+        self._enter(BoardState.HOLD, now_s, reason)
+
+    def _check_streams(self, now_s: float) -> None:
+        """ENABLED -> HOLD while a command stream is invalid, HOLD -> ENABLED once all are valid."""
+        invalid = self.e2e.reasons(self.name, now_s)
+        if invalid and self.state is BoardState.ENABLED:
+            self._hold(now_s, "E2E: " + ", ".join(f"{k} {r}" for k, r in invalid.items()))
+        elif not invalid and self.state is BoardState.HOLD:
+            self.holding = False
+            self._enter(BoardState.ENABLED, now_s, "E2E: command frames valid again")
+
     def receive(self, decoded: Decoded, now_s: float) -> list[Frame]:
-        """Handle one valid frame addressed to this board (or broadcast); returns replies."""
+        """Handle one frame that decoded for this board (or broadcast); returns replies."""
         kind, values = decoded.kind, decoded.values
+        if HOST not in self.codec.message(decoded.board, kind).senders:
+            self.rx_errors += 1  # a frame under this board's own id, from another node
+            return []
+        if decoded.counter is not None:
+            accepted = self.e2e.check(self.name, kind, decoded.counter, now_s) in ACCEPTED
+            self.rx_errors += not accepted
+            self._check_streams(now_s)
+            if not accepted:
+                return []
         if kind == "EStop":
             if values["Active"] == EStopAction.STOP:
                 self.holding = self.holding or self.state is BoardState.ENABLED
@@ -142,7 +178,7 @@ class EmulatedBoard:
     def _request(self, request: Request, now_s: float) -> None:
         if request is Request.IDLE:
             self.holding = False  # the explicit release, in any state
-            if self.state in (BoardState.ENABLED, BoardState.FAULT):
+            if self.state in (BoardState.ENABLED, BoardState.HOLD, BoardState.FAULT):
                 self.fault = Fault.NONE
                 self._enter(BoardState.READY, now_s, "SetState(IDLE)")
         elif request is Request.ENABLE and self.state in (BoardState.READY, BoardState.FAULT):
@@ -162,7 +198,7 @@ class EmulatedBoard:
         """Boot and watchdogs at ``now_s``; returns a FaultReport if a watchdog tripped."""
         if self.state is BoardState.BOOT and now_s >= self.boot_done_s:
             self._enter(BoardState.READY, now_s, "boot complete")
-        if self.state is not BoardState.ENABLED:
+        if self.state not in (BoardState.ENABLED, BoardState.HOLD):
             return []
         hb_age = now_s - self.last_heartbeat_s
         if hb_age > self.config[ConfigKey.HEARTBEAT_TIMEOUT]:
@@ -170,12 +206,14 @@ class EmulatedBoard:
         sp_age = now_s - min(self._setpoint_s.values(), default=now_s)
         if sp_age > self.config[ConfigKey.SETPOINT_TIMEOUT]:
             return [self._trip(Fault.SETPOINT_TIMEOUT, sp_age, now_s)]
+        self._check_streams(now_s)
         return []
 
     def outputs(self) -> dict[str, dict[str, float]]:
         """joint -> {'velocity': v, 'effort': e} of this board's actuators: the setpoints in
-        ENABLED; while holding, zero velocity and the last torques (feed-forward, SEA torque,
-        within the DBC range, i.e. the actuator's limit); else zero."""
+        ENABLED; while holding (HOLD, and ESTOP/FAULT/READY after one), zero velocity and the
+        last torques (feed-forward, SEA torque, within the DBC range, i.e. the actuator's
+        limit); else zero."""
         out: dict[str, dict[str, float]] = {}
         enabled = self.state is BoardState.ENABLED
         for kind, rows in self._commands.items():
@@ -200,13 +238,7 @@ class EmulatedBoard:
 
     def _values(self, kind: str, sample: BackendSample) -> dict[str, Any] | None:
         if kind == "Heartbeat":
-            self.counter = (self.counter + 1) % 256
-            return {
-                "State": self.state,
-                "Fault": self.fault,
-                "Counter": self.counter,
-                "RxErrors": min(self.rx_errors, 255),
-            }
+            return {"State": self.state, "Fault": self.fault, "RxErrors": min(self.rx_errors, 255)}
         if self.name == IMU_BOARD and kind in {k for k, _ in IMU_SIGNALS.values()}:
             if sample.imu is None:
                 return None

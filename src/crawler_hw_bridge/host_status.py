@@ -10,10 +10,13 @@ from dataclasses import dataclass, field, fields
 from crawler_hw_bridge.bus import BusHealth, CanBus
 from crawler_hw_bridge.codec import HOLDING_FAULTS, BoardState, CodecStats, ConfigKey, Fault
 from crawler_hw_bridge.config import CanConfig
+from crawler_hw_bridge.e2e import E2EStats
 from crawler_msgs_py.messages import Diagnostic, Level
 
 DIAG_PREFIX = "omnicrawler/can: "
-_READY = (BoardState.READY, BoardState.ENABLED)
+_READY = (BoardState.READY, BoardState.ENABLED, BoardState.HOLD)
+#: How long a refuted bus-off report keeps the bus diagnostic at WARN, s.
+REFUTED_WARN_HOLD_S = 1.0
 
 
 @dataclass
@@ -35,11 +38,15 @@ class BoardLink:
     last_fault_report: str = ""
     rx_errors_reported: int = 0
     release_pending: bool = False  # owes it a SetState(IDLE) after an explicit disable
+    e2e_hold: bool = True  # a protected stream of it is invalid: it is sent the hold
+    e2e_reasons: dict[str, str] = field(default_factory=dict)  # kind -> why invalid
+    e2e_holds: int = 0  # times its valid streams turned invalid
+    last_e2e_log_s: float = -math.inf
 
     @property
     def ready(self) -> bool:
-        """Fresh, configured and enable-able: READY, ENABLED, or FAULT once re-enabled (not
-        lost: SetState(ENABLE) clears its latch)."""
+        """Fresh, configured and enable-able: READY, ENABLED or HOLD, or FAULT once re-enabled
+        (not lost: SetState(ENABLE) clears its latch)."""
         re_enabled = self.state is BoardState.FAULT and not self.lost
         return (
             not self.stale
@@ -59,20 +66,26 @@ class SafetyFlags:
     released: bool
 
 
-def bus_diagnostic(bus: CanBus | None, cfg: CanConfig) -> Diagnostic:
-    """``can: bus``: the bus health (ERROR bus-off, WARN error-passive), counters, back-off."""
+def bus_diagnostic(bus: CanBus | None, cfg: CanConfig, now: float) -> Diagnostic:
+    """``can: bus``: the bus health (ERROR bus-off or reported bus-off, WARN error-passive or a
+    bus-off report refuted less than REFUTED_WARN_HOLD_S ago), counters, back-off."""
     if bus is None:
         return Diagnostic(DIAG_PREFIX + "bus", Level.STALE, "not started")
     s = bus.stats
     level = {
         BusHealth.ACTIVE: Level.OK,
         BusHealth.ERROR_PASSIVE: Level.WARN,
+        BusHealth.BUS_OFF_REPORTED: Level.ERROR,
         BusHealth.BUS_OFF: Level.ERROR,
         BusHealth.CLOSED: Level.STALE,
     }[bus.health]
+    if level is Level.OK and now - bus.last_refuted_s <= REFUTED_WARN_HOLD_S:
+        level = Level.WARN
     message = str(bus.health)
     if bus.health is BusHealth.BUS_OFF:
         message += f": re-opening at t = {bus.next_reopen_s:.3f} s"
+    elif bus.health is BusHealth.BUS_OFF_REPORTED:
+        message += ": holding until confirmed or refuted"
     if level is not Level.OK and bus.last_error:
         message += f" ({bus.last_error})"
     values = {k.name: str(getattr(s, k.name)) for k in fields(s)}
@@ -87,30 +100,38 @@ def bus_diagnostic(bus: CanBus | None, cfg: CanConfig) -> Diagnostic:
 
 
 def protocol_diagnostic(
-    st: CodecStats, clamps: Mapping[tuple[str, str], int], recent: bool
+    st: CodecStats, e2e: E2EStats, clamps: Mapping[tuple[str, str], int], recent: bool
 ) -> Diagnostic:
-    """``can: protocol``: rejected frames and clamped commands (WARN while ``recent``)."""
+    """``can: protocol``: rejected frames (undecodable, bad CRC, failing the E2E counter or
+    plausibility check of every board) and clamped commands (WARN while ``recent``)."""
     clamped = sum(clamps.values())
     values = {k.name: str(getattr(st, k.name)) for k in fields(st)}
+    values |= {f"e2e.{k}": str(v) for k, v in e2e.as_dict().items()}
     values |= {f"clamped.{m}.{s}": str(n) for (m, s), n in clamps.items()}
     message = (
-        f"rejected {st.rejected} frame(s) (unknown id {st.unknown_id}, bad DLC {st.bad_dlc}, "
-        f"out of range {st.out_of_range}); clamped {clamped} command value(s)"
+        f"rejected {st.rejected + e2e.rejected} frame(s) (unknown id {st.unknown_id}, bad DLC "
+        f"{st.bad_dlc}, out of range {st.out_of_range}, bad CRC {st.bad_crc}, repeated "
+        f"{e2e.repeated}, out of sequence {e2e.wrong_sequence}, implausible {e2e.implausible}); "
+        f"clamped {clamped} command value(s)"
     )
     return Diagnostic(DIAG_PREFIX + "protocol", Level.WARN if recent else Level.OK, message, values)
 
 
 def safety_diagnostic(boards: Iterable[BoardLink], flags: SafetyFlags) -> Diagnostic:
-    """``can: safety``: e-stop (holding), disabled (released), lost boards, waiting, enabled."""
+    """``can: safety``: e-stop (holding), disabled (released), lost boards, boards held for
+    invalid frames (HOLD, E2E), waiting, enabled."""
     boards = list(boards)
     not_ready = [b.name for b in boards if not b.ready and not b.lost]
     lost = {b.name: b.lost_reason for b in boards if b.lost}
+    held = [b.name for b in boards if b.state is BoardState.HOLD or (b.e2e_hold and not b.stale)]
     if flags.e_stop_latched:
         level, message = Level.ERROR, "e-stop latched" + ("" if flags.released else ": holding")
     elif flags.released:
         level, message = Level.WARN, "disabled: released (enable to arm)"
     elif lost:
         level, message = Level.ERROR, f"lost board(s) {lost}: holding until re-enabled"
+    elif flags.armed and held:
+        level, message = Level.WARN, f"enabled; holding board(s) {held} until their frames pass"
     elif flags.armed:
         level, message = Level.OK, "enabled"
     elif not flags.enable_requested:
@@ -130,8 +151,9 @@ def safety_diagnostic(boards: Iterable[BoardLink], flags: SafetyFlags) -> Diagno
     )
 
 
-def board_diagnostic(link: BoardLink, now: float, flags: SafetyFlags) -> Diagnostic:
-    """``can: board <name>``: STALE, ERROR fault/lost (holding or released), its state."""
+def board_diagnostic(link: BoardLink, now: float, flags: SafetyFlags, e2e: E2EStats) -> Diagnostic:
+    """``can: board <name>``: STALE, ERROR fault/lost (holding or released), WARN holding in
+    HOLD or for its own invalid frames (E2E), its state; E2E counters of its frames."""
     age = now - link.last_rx_s
     values = {
         "state": str(link.state or "silent"),
@@ -142,7 +164,10 @@ def board_diagnostic(link: BoardLink, now: float, flags: SafetyFlags) -> Diagnos
         "fault_reports": str(link.fault_reports),
         "last_fault_report": link.last_fault_report,
         "board_rx_errors": str(link.rx_errors_reported),
+        "e2e_holds": str(link.e2e_holds),
+        "e2e_invalid": ", ".join(f"{k} {r}" for k, r in link.e2e_reasons.items()),
     }
+    values |= {f"e2e.{k}": str(v) for k, v in e2e.as_dict().items()}
     if link.stale:
         level, message = (
             Level.STALE,
@@ -156,6 +181,12 @@ def board_diagnostic(link: BoardLink, now: float, flags: SafetyFlags) -> Diagnos
         level = Level.ERROR
     elif link.state is BoardState.FAULT:
         level, message = Level.ERROR, f"FAULT {link.fault}"
+    elif link.state is BoardState.HOLD:
+        level = Level.WARN
+        message = "HOLD: its command frames stopped or failed the E2E check; holding until valid"
+    elif link.e2e_hold and link.state is BoardState.ENABLED:
+        level = Level.WARN
+        message = f"ENABLED; its frames are invalid ({values['e2e_invalid']}): sent the hold"
     elif link.state is BoardState.ENABLED or (link.ready and not flags.armed):
         level, message = Level.OK, str(link.state)
     else:
