@@ -8,9 +8,11 @@
     mode: free_run                  # free_run (at real_time_factor) | lockstep (wait for answers)
     publish_rate_hz: 1000.0         # state published once per cycle; each cycle = 1/rate of backend time
     real_time_factor: 1.0           # sim time per wall time when free-running; 0 = as fast as possible
-    command_timeout_s: 0.2          # watchdog: a command stream silent this long (backend time) is zeroed
+    command_timeout_s: 0.2          # watchdog: a command stream silent this long (backend time) holds its last command
     lockstep_topics: [module_commands]   # streams that must answer each state (+ sea_commands)
     lockstep_timeout_s: 0.5         # wall time before lockstep steps without an answer
+    arm_streams: [module_commands, sea_commands]   # the robot holds until each has commanded (sea off: [module_commands])
+    wait_for_controllers: true      # simulated backends: time stands still until then (false: it runs, the robot held)
     diagnostics_rate_hz: 1.0        # /diagnostics, plus immediately on every level change
     # --- sim and can-emulated: the pybullet plant ---
     scenario: vertical_acrylic      # name in config/scenarios/ or a path to a scenario YAML

@@ -24,7 +24,7 @@ from crawler_msgs_py.messages import (
     RobotCommand,
     RobotState,
 )
-from crawler_msgs_py.names import Topics
+from crawler_msgs_py.names import Services, Topics
 from crawler_msgs_py.topics import TOPICS
 
 
@@ -189,6 +189,15 @@ class Probe:
 
     def states(self) -> list[RobotState]:
         return [RobotState.from_msg(m) for m in self.msgs[Topics.JOINT_STATES]]
+
+    def reset_e_stop(self, executor: Any, who: str) -> Any:
+        """Call the bridge's ``reset_e_stop`` service naming ``who``; its response."""
+        from diagnostic_msgs.srv import AddDiagnostics
+
+        client = self.node.create_client(AddDiagnostics, Services.RESET_E_STOP)
+        future = client.call_async(AddDiagnostics.Request(load_namespace=who))
+        assert spin_until(executor, future.done, 5.0), "reset_e_stop did not answer"
+        return future.result()
 
     def statuses(self, part: str, node: str = "sim_bridge") -> list[Diagnostic]:
         """Every published status of the bridge's ``part`` (watchdog, safety, inputs, loop)."""

@@ -1,8 +1,9 @@
 """The bridge node in-process over a FakeBackend: what it writes to the backend and publishes.
 
-Every test drives the bridge through the contract topics (and the ``enable`` service) with a
+Every test drives the bridge through the contract topics (and its services) with a
 probe node on the same executor and asserts on the RobotCommand the bridge WROTE to the backend
-in each cycle (gated: zero after a watchdog timeout, an e-stop or a disarm), on the backend hooks
+in each cycle (gated: the hold after a watchdog timeout, an e-stop or before arming, zero after a
+disarm, clamped to the robot's limits), on the backend hooks
 it called, and on what it published (states, /clock, /diagnostics). The decisions themselves are
 unit-tested in test_bridge_logic.py; the robot really moving over the SimBackend is in
 test_bridge_sim.py.
@@ -68,10 +69,13 @@ def runs(labels: list[str]) -> list[str]:
 @pytest.fixture
 def rig(ros_context):
     """Factory: (bridge, probe, executor) over the given backend (default a FakeBackend with
-    the IDLE initial command) and bridge parameters; torn down after."""
+    the IDLE initial command) and bridge parameters (default: armed by the module stream
+    alone, the one the probe commands, and time running before that); torn down after."""
     rigs = BridgeRig(ros_context)
 
     def make(backend=None, **params):
+        params.setdefault("arm_streams", [Topics.MODULE_COMMANDS])
+        params.setdefault("wait_for_controllers", False)  # (time runs before any command)
         return rigs.make(backend or FakeBackend(initial_command=IDLE), **params)
 
     yield make
@@ -283,12 +287,18 @@ def test_watchdog_zeroes_the_silent_stream_command_timeout_after_its_last_comman
     assert final["sea_commands.status"] == "idle"
 
 
-def test_e_stop_holds_until_cleared_then_waits_for_fresh_commands(rig):
+def test_e_stop_holds_until_a_named_reset_then_waits_for_fresh_commands(rig):
+    """The attack of issue 10: after an e-stop another process publishes false on e_stop while
+    commands keep coming. The bridge owns the latch: the false is counted and ignored, the
+    robot stays held until the reset_e_stop service names who clears it, and even then only
+    fresh commands move it."""
     from std_msgs.msg import Bool
 
     backend = FakeBackend(initial_command=IDLE)
     # (a watchdog that never trips, however slow the probe: it is not the point here)
     bridge, probe, executor = rig(backend, real_time_factor=1.0, command_timeout_s=60.0)
+    state = probe.msgs[Topics.E_STOP_STATE]
+    assert spin_until(executor, lambda: state, 5.0) and state[-1].data is False  # latched topic
     sent = answer_every_state(probe)
     bridge.paused = False
     assert spin_until(executor, lambda: CRAWL_K in kinds(backend.writes), 5.0)
@@ -296,7 +306,10 @@ def test_e_stop_holds_until_cleared_then_waits_for_fresh_commands(rig):
 
     probe.pubs[Topics.E_STOP].publish(Bool(data=True))
     assert spin_until(executor, lambda: probe.last_level("safety") is Level.ERROR, 5.0)
-    assert probe.statuses("safety")[-1].message == "e-stop latched: holding"
+    safety = probe.statuses("safety")[-1]
+    assert safety.message.startswith("e-stop latched: holding (by e_stop topic (publishers: ")
+    assert "/probe" in safety.message
+    assert spin_until(executor, lambda: state[-1].data is True, 5.0)
     n, n_sent = len(backend.writes), len(sent)
     # Commands keep coming: the e-stop must win. The hold: drives at zero speed, the SEAs
     # keep clamping (here the idle preload: their stream was never commanded).
@@ -305,14 +318,32 @@ def test_e_stop_holds_until_cleared_then_waits_for_fresh_commands(rig):
     )
     assert runs(kinds(backend.writes))[-2:] == [CRAWL_K, IDLE_K]
     assert set(kinds(backend.writes[n:])) == {IDLE_K}
+
+    probe.pubs[Topics.E_STOP].publish(Bool(data=False))  # the rogue false: no clear
+    assert spin_until(
+        executor, lambda: bridge.diagnostics()[1].values["refused_clears"] == "1", 5.0
+    )
+    assert not probe.reset_e_stop(executor, "").success  # unnamed: refused
+    m = len(backend.writes)
+    assert spin_until(executor, lambda: len(backend.writes) >= m + 30, 5.0)
+    assert set(kinds(backend.writes[n:])) == {IDLE_K}  # held all along
+    assert bridge.diagnostics()[1].level is Level.ERROR and state[-1].data is True
     assert backend.e_stops == [True]
 
     # Cleared while no command comes: the robot stays held (no stale crawl) until a fresh
     # command arrives.
     probe.answering = False
     assert spin_until(executor, lambda: module_age_s(bridge) >= 0.05, 5.0)  # none in flight
-    probe.pubs[Topics.E_STOP].publish(Bool(data=False))
+    response = probe.reset_e_stop(executor, "jane (checked the pipe)")
+    assert response.success and response.message == "e-stop cleared by jane (checked the pipe)"
     assert spin_until(executor, lambda: probe.last_level("safety") is Level.OK, 5.0)
+    assert spin_until(executor, lambda: state[-1].data is False, 5.0)
+    values = bridge.diagnostics()[1].values
+    assert (values["cleared_by"], values["resets"], values["refused_clears"]) == (
+        "jane (checked the pipe)",
+        "1",
+        "2",
+    )
     m = len(backend.writes)
     assert spin_until(executor, lambda: len(backend.writes) >= m + 20, 5.0)
     assert set(kinds(backend.writes[m:])) == {IDLE_K}
@@ -320,6 +351,124 @@ def test_e_stop_holds_until_cleared_then_waits_for_fresh_commands(rig):
     assert spin_until(executor, lambda: kinds(backend.writes)[-1] == CRAWL_K, 5.0)
     assert runs(kinds(backend.writes[m:])) == [IDLE_K, CRAWL_K]  # fresh commands move it
     assert backend.e_stops == [True, False]
+    assert [m.data for m in state] == [False, True, False]
+
+
+def test_a_node_started_after_the_latch_learns_it_from_e_stop_state(rig, ros_context):
+    """e_stop_state is latched (transient local): a node that (re)starts while the e-stop is
+    latched gets the state at once, without anybody publishing again."""
+    import rclpy
+    from diagnostic_msgs.srv import AddDiagnostics
+
+    bridge, probe, executor = rig()
+    client = probe.node.create_client(AddDiagnostics, Services.E_STOP)
+    future = client.call_async(AddDiagnostics.Request(load_namespace="line manager"))
+    assert spin_until(executor, future.done, 5.0) and future.result().success
+    assert bridge.diagnostics()[1].message == (
+        "e-stop latched: holding (by e_stop service (line manager))"
+    )
+    late = rclpy.create_node("late", context=ros_context)
+    got = []
+    spec = TOPICS[Topics.E_STOP_STATE]
+    late.create_subscription(spec.msg_type, spec.name, lambda m: got.append(m.data), spec.qos)
+    executor.add_node(late)
+    try:
+        assert spin_until(executor, lambda: got, 5.0) and got == [True]
+    finally:
+        executor.remove_node(late)
+        late.destroy_node()
+
+
+def test_a_restarted_bridge_latches_again_from_a_standing_request(rig):
+    """The latch lives in the bridge process; a request that still stands on the latched
+    e_stop topic (teleop's, until its own reset is answered) latches a restarted bridge."""
+    from std_msgs.msg import Bool
+
+    first, probe, executor = rig()
+    probe.pubs[Topics.E_STOP].publish(Bool(data=True))
+    assert spin_until(executor, lambda: first.diagnostics()[1].level is Level.ERROR, 5.0)
+    first.shutdown()
+    executor.remove_node(first)
+    first.destroy_node()  # (the probe, and its request, stay)
+    second, _probe, executor2 = rig()
+    assert spin_until(executor2, lambda: second.diagnostics()[1].level is Level.ERROR, 5.0)
+
+
+def test_the_robot_holds_until_every_controller_has_commanded(rig):
+    """Started before the controllers (or with one of them missing), the bridge holds: the
+    module stream's commands do not move the robot until the SEA stream has commanded too."""
+    backend = FakeBackend(initial_command=IDLE)
+    bridge, probe, executor = rig(
+        backend,
+        arm_streams=[Topics.MODULE_COMMANDS, Topics.SEA_COMMANDS],
+        real_time_factor=1.0,
+        command_timeout_s=60.0,
+        diagnostics_rate_hz=10.0,
+    )
+    answer_every_state(probe)
+    bridge.paused = False
+
+    def safety():
+        statuses = probe.statuses("safety")
+        return statuses[-1].message if statuses else None
+
+    assert spin_until(
+        executor,
+        lambda: safety() == "waiting for the first commands on ['sea_commands']: holding",
+        5.0,
+    )
+    assert spin_until(executor, lambda: len(backend.writes) >= 30, 5.0)
+    assert set(kinds(backend.writes)) == {IDLE_K}  # commanded, not armed: the hold
+    assert probe.last_level("safety") is Level.WARN
+    probe.pubs[Topics.SEA_COMMANDS].publish(IDLE.sea.to_msg())
+    assert spin_until(executor, lambda: kinds(backend.writes)[-1] == CRAWL_K, 5.0)
+    assert spin_until(executor, lambda: probe.last_level("safety") is Level.OK, 5.0)
+    assert probe.statuses("safety")[-1].message == "armed"
+
+
+def test_a_simulated_robot_waits_for_its_controllers(rig):
+    """wait_for_controllers (the default): backend time stands still until every arm stream
+    has commanded; the bridge publishes the state again meanwhile, so that controllers
+    started after it can answer, and then starts stepping."""
+    backend = FakeBackend(initial_command=IDLE)
+    bridge, probe, executor = rig(
+        backend,
+        arm_streams=[Topics.MODULE_COMMANDS, Topics.SEA_COMMANDS],
+        wait_for_controllers=True,
+        real_time_factor=1.0,
+    )
+    bridge.paused = False
+    states = probe.msgs[Topics.JOINT_STATES]
+    assert spin_until(executor, lambda: len(states) >= 3, 5.0)  # published again ...
+    assert {stamp_to_s(m.header.stamp) for m in states} == {0.0}  # ... and time stood still
+    assert backend.writes == [] and bridge.now_s() == 0.0
+    probe.pubs[Topics.MODULE_COMMANDS].publish(CRAWL.to_msg())
+    spin_until(executor, lambda: False, 0.3)
+    assert backend.writes == []  # one controller is not enough
+    probe.pubs[Topics.SEA_COMMANDS].publish(IDLE.sea.to_msg())
+    assert spin_until(executor, lambda: bridge.now_s() >= 0.05, 5.0)
+    assert kinds(backend.writes)[0] == CRAWL_K  # armed: the first step moves
+
+
+def test_commands_beyond_the_robots_limits_are_clamped_and_reported(rig):
+    backend = FakeBackend(initial_command=IDLE)
+    bridge, probe, executor = rig(backend, real_time_factor=1.0, diagnostics_rate_hz=10.0)
+    wild = ModuleCommand(velocity=[1e6 if n in DRIVE_JOINTS else 0.0 for n in MODULE_ACTUATORS])
+    answer_every_state(probe, wild)
+    bridge.paused = False
+    assert spin_until(executor, lambda: probe.last_level("inputs") is Level.WARN, 5.0)
+    inputs = probe.statuses("inputs")[-1]
+    assert inputs.message.startswith("commands clamped to the limits: {'module_commands': ")
+    assert int(inputs.values["module_commands.clamped"]) >= 1
+    assert inputs.values["limit.drive_speed_radps"] == "12.0"
+
+    def driven():
+        return [
+            w.command.module.velocity[:6] for w in backend.writes if w.command.module.velocity[0]
+        ]
+
+    assert spin_until(executor, driven, 5.0)
+    assert np.all(np.concatenate(driven()) == 12.0)  # never more than the no-load speed
 
 
 def test_disarming_writes_the_safe_state_until_armed(rig):
@@ -458,7 +607,7 @@ def test_runtime_parameters_are_validated(rig):
 
 
 def _bridge_specs():
-    from crawler_bridge.node import BACKEND_SPEC, BRIDGE_SPECS
+    from crawler_bridge.params import BACKEND_SPEC, BRIDGE_SPECS
     from crawler_hw_bridge.config import CAN_SPECS
     from crawler_sim_bridge.plugin import SIM_SPECS
 

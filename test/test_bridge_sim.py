@@ -39,9 +39,16 @@ CRAWL = ModuleCommand(
 
 @pytest.fixture
 def rig(ros_context):
-    """Factory: (bridge, probe, executor) over a fresh SimBackend; torn down after."""
+    """Factory: (bridge, probe, executor) over a fresh SimBackend, armed by the module stream
+    alone (the one the probe commands), time running before that; torn down after."""
     rigs = BridgeRig(ros_context)
-    yield lambda **params: rigs.make(SimBackend("vertical_acrylic"), **params)
+
+    def make(**params):
+        params.setdefault("arm_streams", [Topics.MODULE_COMMANDS])
+        params.setdefault("wait_for_controllers", False)  # (time runs before any command)
+        return rigs.make(SimBackend("vertical_acrylic"), **params)
+
+    yield make
     rigs.close()
 
 
@@ -80,8 +87,8 @@ def test_the_sim_fills_every_state_topic(rig):
 def test_commands_move_the_robot_and_the_safe_state_stops_it(rig):
     """Over the contract topics: commanded, the chains turn; when the commands stop, the
     watchdog stops the drives; commanded again, they turn again; e-stopped, the robot is held
-    (drives at zero speed, the SEAs clamping) and does not slide; cleared, fresh commands move
-    the robot again."""
+    (drives at zero speed, the SEAs clamping) and does not slide; cleared (the named reset),
+    fresh commands move the robot again."""
     from std_msgs.msg import Bool
 
     bridge, probe, executor = rig(real_time_factor=0.0, command_timeout_s=0.1)
@@ -127,7 +134,7 @@ def test_commands_move_the_robot_and_the_safe_state_stops_it(rig):
     axial = [ContactTruth.from_msg(m).axial_position_m for m in truth]
     assert len(axial) >= 3 and max(axial) - min(axial) < 0.5e-3, axial
 
-    probe.pubs[Topics.E_STOP].publish(Bool(data=False))
+    assert probe.reset_e_stop(executor, "test").success
     assert spin_until(executor, lambda: probe.last_level("safety") is Level.OK, 5.0)
     run_to(bridge, probe, executor, bridge.now_s() + 0.2)
     assert drive_speed(probe.states()[-1]) > 0.5 * SPROCKET_RADPS  # fresh commands move it

@@ -49,6 +49,7 @@ def test_bad_can_parameters_are_refused(params, match):
 @pytest.mark.ros
 def test_e_stop_topic_and_enable_service_reach_the_boards(ros_context):
     import rclpy
+    from diagnostic_msgs.srv import AddDiagnostics
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     from std_msgs.msg import Bool
@@ -64,6 +65,7 @@ def test_e_stop_topic_and_enable_service_reach_the_boards(ros_context):
             Parameter("backend", value="can-emulated"),
             Parameter("publish_rate_hz", value=200.0),
             Parameter("real_time_factor", value=0.0),
+            Parameter("wait_for_controllers", value=False),  # no controllers here: time runs
         ],
     )
     user = rclpy.create_node("user", context=ros_context)
@@ -96,7 +98,12 @@ def test_e_stop_topic_and_enable_service_reach_the_boards(ros_context):
 
         assert spin_until(saw_stop)
         assert spin_until(lambda: {b.state for b in boards.values()} == {BoardState.ESTOP})
-        pub.publish(Bool(data=False))
+        pub.publish(Bool(data=False))  # clears nothing: the boards stay stopped ...
+        spin_until(lambda: False, 0.3)
+        assert {b.state for b in boards.values()} == {BoardState.ESTOP}
+        reset = user.create_client(AddDiagnostics, Services.RESET_E_STOP)  # ... until the reset
+        answer = reset.call_async(AddDiagnostics.Request(load_namespace="test"))
+        assert spin_until(answer.done) and answer.result().success
         assert spin_until(lambda: {b.state for b in boards.values()} == {BoardState.ENABLED})
         client = user.create_client(SetBool, Services.ENABLE)
         future = client.call_async(SetBool.Request(data=False))

@@ -293,15 +293,24 @@ def test_good_runtime_parameter_applied(make, cls, name, value, field):
 #: Per node: the contract topics it publishes and subscribes (besides /rosout,
 #: /parameter_events and, with use_sim_time, /clock).
 WIRING = {
-    TeleopNode: ({Topics.BODY_COMMAND, Topics.E_STOP}, {Topics.JOY}),
+    TeleopNode: ({Topics.BODY_COMMAND, Topics.E_STOP}, {Topics.JOY, Topics.E_STOP_STATE}),
     ModuleSyncNode: (
         {Topics.MODULE_COMMANDS},
-        {Topics.JOINT_STATES, Topics.BODY_COMMAND, Topics.ROLL_COMMAND, Topics.E_STOP, Topics.IMU},
+        {
+            Topics.JOINT_STATES,
+            Topics.BODY_COMMAND,
+            Topics.ROLL_COMMAND,
+            Topics.E_STOP_STATE,
+            Topics.IMU,
+        },
     ),
-    RollAlignmentNode: ({Topics.ROLL_COMMAND}, {Topics.IMU, Topics.ROLL_TARGET}),
+    RollAlignmentNode: (
+        {Topics.ROLL_COMMAND},
+        {Topics.IMU, Topics.ROLL_TARGET, Topics.E_STOP_STATE},
+    ),
     SeaTorqueControllerNode: (
         {Topics.SEA_COMMANDS, Topics.SEA_SETPOINTS},
-        {Topics.JOINT_STATES, Topics.SEA_SETPOINTS, Topics.E_STOP, Topics.IMU},
+        {Topics.JOINT_STATES, Topics.SEA_SETPOINTS, Topics.E_STOP_STATE, Topics.IMU},
     ),
 }
 
@@ -441,13 +450,13 @@ def test_node_starts_from_its_yaml(ros_context, cls, files, expected):
 # -- teleop -----------------------------------------------------------------------------------
 
 
-def joy(h, lin=0.0, pressed=(), n_axes=8, n_buttons=11, stamp=None):
+def joy(h, lin=0.0, pressed=(), n_axes=8, n_buttons=11, stamp=None, value=1):
     msg = Joy()
     msg.header.stamp = s_to_stamp(h.t if stamp is None else stamp)
     msg.axes = [0.0] * n_axes
     if n_axes > 1:
         msg.axes[1] = lin
-    msg.buttons = [1 if i in pressed else 0 for i in range(n_buttons)]
+    msg.buttons = [value if i in pressed else 0 for i in range(n_buttons)]
     return msg
 
 
@@ -534,35 +543,94 @@ def test_teleop_malformed_and_stale_joy_rejected(make):
     assert h.node.diagnostics()[0].values["last_rejected"] == reasons[-1]
 
 
-def test_teleop_e_stop_latch_and_reset(make):
+def test_teleop_rejects_out_of_range_axes_and_buttons(make):
+    """Issue 10: a stick at -1e6 with deadman and turbo held (cmd_body was -100000 m/s), a
+    deadman button reading -7 (counted as pressed): rejected like any malformed message."""
     h = make(TeleopNode)
-    spy = h.spy()
-    h.listen(Topics.E_STOP, Topics.DIAGNOSTICS)
-    e_stop = h.received[Topics.E_STOP]
-    assert h.spin_until(lambda: e_stop and e_stop[-1].data is False)  # latched initial state
+    h.listen(Topics.BODY_COMMAND, Topics.DIAGNOSTICS)
     h.connect(Topics.JOY)
-    h.publish(Topics.JOY, joy(h, 0.0, (1,)))  # B: e-stop
-    assert h.spin_until(lambda: e_stop[-1].data is True)
+    h.publish(Topics.JOY, joy(h, -1e6, (4, 5)))
+    assert h.spin_until(lambda: "outside [-1, 1]" in h.node.last_rejected)
+    h.set_time(1.05)
+    h.publish(Topics.JOY, joy(h, 1.0, (4,), value=-7))
+    assert h.spin_until(lambda: "other than 0 or 1" in h.node.last_rejected)
+    assert h.node.malformed_count == 2
     h.set_time(1.1)
-    h.publish(Topics.JOY, joy(h))
-    assert h.spin_until(lambda: len(spy.of("update")) == 2)
+    h.publish(Topics.JOY, joy(h, -1.0, (4, 5)))  # a sane sample: the turbo scale at most
+    assert h.spin_until(lambda: h.received[Topics.BODY_COMMAND])
+    assert body(h.received[Topics.BODY_COMMAND]) == [BodyCommand(-0.1, 0.0)]
+    assert h.spin_until(
+        lambda: any(d.values.get("rejected") == "2" for d in h.diagnostics()), timeout_s=5.0
+    )
+
+
+class FakeLatch:
+    """The bridge's side of the e-stop for a teleop under test: e_stop_state (latched) and a
+    reset_e_stop service that records who called it."""
+
+    def __init__(self, h, success=True):
+        from diagnostic_msgs.srv import AddDiagnostics
+
+        self.h, self.calls, self.success = h, [], success
+        h.probe.create_service(AddDiagnostics, Services.RESET_E_STOP, self._reset)
+
+    def _reset(self, request, response):
+        self.calls.append(request.load_namespace)
+        response.success, response.message = self.success, "e-stop cleared"
+        return response
+
+    def state(self, latched):
+        self.h.publish(Topics.E_STOP_STATE, Bool(data=latched))
+
+
+def test_teleop_asks_the_bridge_and_follows_its_state(make):
+    h = make(TeleopNode)
+    latch = FakeLatch(h)
+    h.listen(Topics.E_STOP, Topics.BODY_COMMAND, Topics.DIAGNOSTICS)
+    e_stop = h.received[Topics.E_STOP]
+    h.connect(Topics.JOY)
+    latch.state(False)
+    h.wait_matched(Topics.E_STOP_STATE)
+    h.spin_until(lambda: False, timeout_s=0.3)
+    assert e_stop == []  # nothing at start: no clear by (re)starting
+    h.publish(Topics.JOY, joy(h, 0.0, (1,)))  # B: the e-stop button
+    assert h.spin_until(lambda: e_stop and e_stop[-1].data is True)
+    assert h.node.core.e_stop
+    latch.state(True)  # the bridge latched
     assert h.spin_until(
         lambda: any(d.level == Level.WARN and "e-stop" in d.message for d in h.diagnostics())
     )
-    assert [m.data for m in e_stop] == [False, True]  # releasing the button does not clear it
-    assert h.call(Services.RESET_E_STOP).success
-    assert h.spin_until(lambda: e_stop[-1].data is False)
-    assert h.call(Services.E_STOP).success
-    assert h.spin_until(lambda: e_stop[-1].data is True)
+    h.set_time(1.1)
+    h.publish(Topics.JOY, joy(h))
     h.set_time(1.2)
-    h.publish(Topics.JOY, joy(h, 0.0, (6, 7)))  # Back + Start, a fresh press
-    assert h.spin_until(lambda: e_stop[-1].data is False)
-    # e_stop carries each change of the core's latch, once (the services went to the core).
-    assert [m.data for m in e_stop] == [False, True, False, True, False]
-    assert [c.method for c in spy.calls if c.method in ("latch_e_stop", "reset_e_stop")] == [
-        "reset_e_stop",
-        "latch_e_stop",
-    ]
+    h.publish(Topics.JOY, joy(h, 0.0, (6, 7)))  # Back + Start, a fresh press: ask the bridge
+    assert h.spin_until(lambda: latch.calls)
+    assert latch.calls == ["/teleop (reset buttons)"]
+    assert h.node.core.e_stop  # until the bridge says it is clear
+    latch.state(False)
+    assert h.spin_until(lambda: not h.node.core.e_stop)
+    assert h.spin_until(lambda: len(e_stop) == 2)
+    assert [m.data for m in e_stop] == [True, False]  # the request, then withdrawn
+    assert h.received[Topics.BODY_COMMAND] == []
+
+
+def test_a_restarted_teleop_learns_the_latch_and_never_clears_it(make):
+    """Issue 10: teleop killed while latched and restarted published false at start. Now the
+    new teleop publishes nothing, takes the latched e_stop_state and does not drive."""
+    h = make(TeleopNode)
+    spy = h.spy()
+    h.listen(Topics.E_STOP, Topics.BODY_COMMAND)
+    h.publish(Topics.E_STOP_STATE, Bool(data=True))  # latched, as the bridge holds it
+    h.wait_matched(Topics.E_STOP_STATE)
+    assert h.spin_until(lambda: h.node.core.e_stop)
+    h.connect(Topics.JOY)
+    for i in range(3):
+        h.set_time(1.0 + 0.05 * (i + 1))
+        h.publish(Topics.JOY, joy(h, 1.0, (4, 5)))
+    assert h.spin_until(lambda: len(spy.of("update")) == 3)
+    assert [c.result.rejected for c in spy.of("update")] == [None] * 3
+    assert h.received[Topics.BODY_COMMAND] == [] and h.received[Topics.E_STOP] == []
+    assert h.node.diagnostics()[0].message == "e-stop latched (latched at the bridge)"
 
 
 # -- module_sync ------------------------------------------------------------------------------
@@ -638,7 +706,7 @@ def test_module_sync_roll_override_and_e_stop(make):
     spy = h.spy()
     h.listen(Topics.MODULE_COMMANDS)
     out = h.received[Topics.MODULE_COMMANDS]
-    h.connect(Topics.JOINT_STATES, Topics.BODY_COMMAND, Topics.ROLL_COMMAND, Topics.E_STOP)
+    h.connect(Topics.JOINT_STATES, Topics.BODY_COMMAND, Topics.ROLL_COMMAND, Topics.E_STOP_STATE)
     h.set_time(1.01)
     h.publish(Topics.BODY_COMMAND, BodyCommand(0.0, 0.3).to_msg())
     h.publish(Topics.ROLL_COMMAND, Float64(data=-0.2))
@@ -650,9 +718,13 @@ def test_module_sync_roll_override_and_e_stop(make):
     assert h.node.diagnostics()[0].values["roll_owner"] == "roll_alignment"
     assert same(module_cmds(h)[-1], spy.of("update")[-1].result)
     before = module_cmds(h)[-1]
-    h.publish(Topics.E_STOP, Bool(data=True))
+    h.publish(Topics.E_STOP_STATE, Bool(data=True))  # the bridge's latch
     assert h.spin_until(lambda: spy.of("set_e_stop"))
     assert [c.args for c in spy.of("set_e_stop")] == [(True,)]
+    h.publish(Topics.E_STOP, Bool(data=False))  # a rogue false on the request topic ...
+    h.publish(Topics.BODY_COMMAND, BodyCommand(0.1, 0.0).to_msg())  # ... and a rogue cmd_body
+    assert h.spin_until(lambda: len(spy.of("set_body_command")) == 2)
+    assert [c.args for c in spy.of("set_e_stop")] == [(True,)]  # not followed: still latched
     h.set_time(1.02)
     h.publish(Topics.JOINT_STATES, joint_state(h.t))
     assert h.spin_until(lambda: stamp_to_s(out[-1].header.stamp) == 1.02)
@@ -873,6 +945,58 @@ def test_sea_schedule_mode_publishes_the_scheduled_setpoints(make):
     assert h.node.params["schedule.mu"] == 0.7
     assert new == pytest.approx(scheduled()) and new == pytest.approx(h.node.core.setpoint_nm)
     assert new != pytest.approx(sp)  # the change was applied
+
+
+def test_sea_follows_the_bridges_latch_not_the_request_topic(make):
+    """Latched at the bridge, the SEAs hold their torque; a false on e_stop (the attack of
+    issue 10) does not resume control, only the bridge's cleared state does."""
+    h = make(SeaTorqueControllerNode)
+    spy = h.spy()
+    h.listen(Topics.SEA_COMMANDS)
+    out = h.received[Topics.SEA_COMMANDS]
+    h.connect(Topics.SEA_SETPOINTS, Topics.JOINT_STATES, Topics.E_STOP_STATE)
+    h.publish(Topics.JOINT_STATES, sea_state(h.t, (0.3, 0.3)))  # clamped at 0.3 Nm
+    assert h.spin_until(lambda: len(out) == 1)
+    assert SeaCommand.from_msg(out[0]).effort == pytest.approx([0.3, 0.3])  # holds, no setpoint
+    h.publish(Topics.E_STOP_STATE, Bool(data=True))
+    h.publish(Topics.E_STOP, Bool(data=False))  # (nothing here listens to the request topic)
+    h.publish(Topics.SEA_SETPOINTS, SeaSetpoint(effort=[0.0, 0.0]).to_msg(1.0))
+    assert h.spin_until(lambda: spy.of("set_e_stop") and spy.of("set_setpoint"))
+    for i in range(1, 4):
+        h.set_time(1.0 + 0.001 * i)
+        h.publish(Topics.JOINT_STATES, sea_state(h.t, (0.3, 0.3)))
+        assert h.spin_until(lambda n=i + 1: len(out) == n)
+    assert [c.args for c in spy.of("set_e_stop")] == [(True,)]
+    assert h.node.core.status.safe == "e-stop latched"
+    assert all(SeaCommand.from_msg(m).effort == pytest.approx([0.3, 0.3]) for m in out)
+    h.publish(Topics.E_STOP_STATE, Bool(data=False))  # cleared at the bridge
+    assert h.spin_until(lambda: len(spy.of("set_e_stop")) == 2)
+    assert spy.of("set_e_stop")[-1].args == (False,)
+
+
+def test_roll_alignment_aborts_on_a_latched_e_stop_and_refuses_targets(make):
+    h = make(RollAlignmentNode, [Parameter("pipe_axis", value=[1.0, 0.0, 0.0])])
+    h.listen(Topics.ROLL_COMMAND)
+    rates = h.received[Topics.ROLL_COMMAND]
+    h.connect(Topics.IMU, Topics.ROLL_TARGET, Topics.E_STOP_STATE)
+    h.publish(Topics.ROLL_TARGET, Float64(data=math.pi / 2))
+    assert h.spin_until(lambda: h.node.core.phase.value == "aligning")
+    for i in range(1, 3):
+        h.set_time(1.0 + 0.01 * i)
+        h.publish(Topics.IMU, imu(h.t, 0.0))
+        assert h.spin_until(lambda n=i: len(rates) == n)
+    assert rates[-1].data != 0.0  # aligning
+    h.publish(Topics.E_STOP_STATE, Bool(data=True))
+    assert h.spin_until(lambda: h.node.core.phase.value == "aborted")
+    assert h.node.core.reason == "e-stop latched"
+    assert h.spin_until(lambda: rates[-1].data == 0.0)  # the final 0: roll handed back, held
+    h.publish(Topics.ROLL_TARGET, Float64(data=0.3))
+    assert h.spin_until(lambda: h.node.malformed_count == 1)
+    assert h.node.core.phase.value == "aborted"
+    h.publish(Topics.E_STOP_STATE, Bool(data=False))
+    assert h.spin_until(lambda: not h.node.e_stop)
+    h.publish(Topics.ROLL_TARGET, Float64(data=0.3))  # after the reset: taken
+    assert h.spin_until(lambda: h.node.core.phase.value == "aligning")
 
 
 def test_all_nodes_compose_in_one_executor(ros_context):

@@ -280,10 +280,37 @@ def test_reset_fault_refused_outside_limits_then_resumes():
     ctrl.update(trip_state(0.1, stamp=1.001), 1.001)
     assert ctrl.reset_fault() == (True, "fault cleared")
     out = ctrl.update(trip_state(0.1, stamp=1.002), 1.002)
-    # bumpless: the reference restarts at the measured 0.1 Nm, the output from 0 at its slew
+    # bumpless: the reference and the output restart at the measured 0.1 Nm (the motor keeps
+    # holding the spring where it is, no drop to zero)
     assert ctrl.status.reference_nm[0] == pytest.approx(0.1)
-    assert 0.0 <= out.effort[0] <= DEFAULT.limits.max_output_rate_nm_per_s * DT + 1e-12
+    assert out.effort[0] == pytest.approx(0.1)
     assert ctrl.fault is None
+
+
+def test_without_a_setpoint_the_controller_holds_the_measured_torque():
+    """Started on a clamped robot before anyone sent a setpoint (a bridge started first, or the
+    online clamping before its first solve): it keeps the torque it finds, never unclamps by
+    tracking a zero nobody asked for; a setpoint given later is tracked from there."""
+    ctrl, plant = SeaTorqueController(DEFAULT), SeaPlant()
+    plant.motor = plant.joint + 0.3 / K_S  # the springs hold 0.3 Nm (the start preload)
+    outputs = []
+    for _ in range(500):
+        out = ctrl.update(plant.state(), plant.t)
+        outputs.append(out.effort.copy())
+        plant.step(out)
+    assert np.array(outputs).min() == pytest.approx(0.3, abs=0.01)  # from the first sample on
+    assert plant.torque() == pytest.approx([0.3, 0.3], abs=0.01)
+    assert ctrl.setpoint_nm == pytest.approx([0.3, 0.3], abs=1e-3)
+    ctrl.set_setpoint(SeaSetpoint(effort=np.array([0.2, 0.2])))
+    for _ in range(1000):
+        plant.step(ctrl.update(plant.state(), plant.t))
+    assert plant.torque() == pytest.approx([0.2, 0.2], abs=0.01)
+
+
+def test_a_hold_before_any_output_holds_the_measured_torque():
+    ctrl = SeaTorqueController(config(state_timeout_s=0.05))
+    out = ctrl.update(trip_state(0.3, stamp=1.0), 1.2)  # the first sample is already stale
+    assert out.effort == pytest.approx([0.3, 0.0]) and "stale" in ctrl.status.safe
 
 
 @pytest.mark.parametrize("age", [0.051, 0.5])

@@ -5,8 +5,10 @@ from dataclasses import replace
 
 import pytest
 
-from crawler_control.teleop import JoySample, JoyTeleop, TeleopConfig
+from crawler_control.teleop import EStopRequest, JoySample, JoyTeleop, TeleopConfig
 from crawler_msgs_py.messages import BodyCommand
+
+LATCH, WITHDRAW, RESET = EStopRequest.LATCH, EStopRequest.WITHDRAW, EStopRequest.RESET
 
 # Xbox-like layout: deadman LB=4, turbo RB=5, e-stop B=1, reset Back+Start=6+7.
 CFG = TeleopConfig(
@@ -53,7 +55,7 @@ def test_from_params_refuses_unknown_bad_and_inconsistent_values(values, match):
         TeleopConfig.from_params(values)
 
 
-def joy(t, lin=0.0, roll=0.0, pressed=(), n_axes=6, n_buttons=11, stamp=None):
+def joy(t, lin=0.0, roll=0.0, pressed=(), n_axes=6, n_buttons=11, stamp=None, value=1):
     axes = [0.0] * n_axes
     if n_axes > 1:
         axes[1] = lin
@@ -61,24 +63,33 @@ def joy(t, lin=0.0, roll=0.0, pressed=(), n_axes=6, n_buttons=11, stamp=None):
         axes[3] = roll
     buttons = [0] * n_buttons
     for b in pressed:
-        buttons[b] = 1
+        buttons[b] = value
     return JoySample(t if stamp is None else stamp, tuple(axes), tuple(buttons))
 
 
 class Driver:
-    """Feeds samples at 20 Hz and records what would be published."""
+    """Feeds samples at 20 Hz and records what would be published and asked of the bridge."""
 
     def __init__(self, cfg=CFG):
         self.core = JoyTeleop(cfg)
         self.t = 0.0
         self.published = []
+        self.requests = []
+
+    def record(self, out):
+        if out.command is not None:
+            self.published.append(out.command)
+        if out.request is not None:
+            self.requests.append(out.request)
+        return out
 
     def send(self, dt=0.05, **kw):
         self.t += dt
-        out = self.core.update(joy(self.t, **kw), self.t)
-        if out.command is not None:
-            self.published.append(out.command)
-        return out
+        return self.record(self.core.update(joy(self.t, **kw), self.t))
+
+    def bridge(self, latched):
+        """The bridge reports its latch on e_stop_state."""
+        return self.record(self.core.bridge_state(latched))
 
 
 @pytest.mark.parametrize(
@@ -154,6 +165,11 @@ def test_silence_without_motion_publishes_nothing():
         (joy(0.05, pressed=(DEADMAN,), stamp=-1.0), "stale"),
         (joy(0.05, pressed=(DEADMAN,), stamp=5.0), "stale"),
         (joy(0.05, pressed=(DEADMAN,), stamp=math.nan), "not finite"),
+        # issue 10: a stick at 1e6 with the deadman and turbo held, a deadman value of -7
+        (joy(0.05, lin=-1e6, pressed=(DEADMAN, TURBO)), "outside [-1, 1] at index [1]"),
+        (joy(0.05, roll=1.0011, pressed=(DEADMAN,)), "outside [-1, 1] at index [3]"),
+        (joy(0.05, pressed=(DEADMAN,), value=-7), "other than 0 or 1 at index [4]"),
+        (joy(0.05, pressed=(DEADMAN, TURBO), value=2), "other than 0 or 1 at index [4, 5]"),
     ],
 )
 def test_malformed_or_stale_rejected_with_reason(sample, reason):
@@ -186,20 +202,45 @@ def test_rejected_flood_does_not_keep_robot_alive():
     assert d.core.tick(start + 0.96).command == BodyCommand()
 
 
-def test_e_stop_button_latches_and_zeroes():
+def test_axes_within_the_tolerance_are_used_clipped():
+    d = Driver()
+    out = d.send(lin=-1.0009, roll=1.0009, pressed=(DEADMAN, TURBO))
+    assert out.rejected is None
+    assert out.command == BodyCommand(-0.1, 0.6)  # never beyond the turbo scales
+
+
+def test_e_stop_button_latches_at_once_and_asks_the_bridge():
     d = Driver()
     d.send(lin=1.0, pressed=(DEADMAN,))
     out = d.send(lin=1.0, pressed=(DEADMAN, ESTOP))
-    assert out.e_stop and out.command == BodyCommand()
+    assert out.e_stop and out.command == BodyCommand() and out.request is LATCH
     for _ in range(5):  # e-stop released, deadman still held: still latched, no motion
         out = d.send(lin=1.0, pressed=(DEADMAN,))
-        assert out.e_stop and out.command is None
+        assert out.e_stop and out.command is None and out.request is None
+    assert d.requests == [LATCH]
+    assert d.core.e_stop_reason == "e-stop button"
+
+
+def test_a_pending_request_outlasts_an_older_clear_then_follows_the_bridge():
+    """A clear published before the bridge heard the request changes nothing (also: a bridge
+    restarted while latched starts clear, then latches again from teleop's standing request)."""
+    d = Driver()
+    d.send(pressed=(ESTOP,))
+    d.bridge(False)  # published before the bridge heard the request
+    assert d.core.e_stop
+    d.bridge(True)  # the bridge latched: from now on its state decides
+    d.send()
+    d.bridge(False)  # cleared (by someone else's named reset)
+    assert not d.core.e_stop
+    # teleop's request stands (withdrawn only after its own reset): a bridge restarted later
+    # would latch again from it
+    assert d.requests == [LATCH]
 
 
 @pytest.mark.parametrize(
-    ("held_at_latch", "sequence", "cleared"),
+    ("held_at_latch", "sequence", "reset"),
     [
-        # fresh press of the whole combination clears
+        # fresh press of the whole combination asks for the reset
         ((), [(), (BACK, START)], True),
         # only half of the combination at a time
         ((), [(), (BACK,), (START,)], False),
@@ -211,51 +252,76 @@ def test_e_stop_button_latches_and_zeroes():
         ((), [(ESTOP, BACK, START)], False),
     ],
 )
-def test_reset_combination_needs_a_fresh_press(held_at_latch, sequence, cleared):
+def test_reset_combination_needs_a_fresh_press(held_at_latch, sequence, reset):
     d = Driver()
     d.send(pressed=(ESTOP, *held_at_latch))
+    d.bridge(True)
     assert d.core.e_stop
     for pressed in sequence:
         d.send(pressed=pressed)
-    assert d.core.e_stop is (not cleared)
+    assert d.requests == [LATCH] + ([RESET] if reset else [])
+    assert d.core.e_stop  # only the bridge clears it
 
 
-def test_reset_combination_repeated_or_autorepeated_does_not_reset():
+def test_reset_combination_repeated_or_autorepeated_asks_once():
     d = Driver()
     d.send(pressed=(ESTOP,))
+    d.bridge(True)
     d.send()
-    combo = d.send(pressed=(BACK, START))
-    assert not combo.e_stop
-    d.core.latch_e_stop("service")
+    d.send(pressed=(BACK, START))
     same = joy(d.t, pressed=(BACK, START))  # the very same message delivered again
     assert "repeated" in d.core.update(same, d.t + 0.01).rejected
     for _ in range(5):  # joystick autorepeat: new stamps, combination still held
         d.send(pressed=(BACK, START))
-    assert d.core.e_stop
+    assert d.requests == [LATCH, RESET]
 
 
-def test_service_reset_and_rearm():
+def test_cleared_at_the_bridge_then_the_deadman_must_be_released_once():
     d = Driver()
     d.send(lin=1.0, pressed=(DEADMAN,))
-    out = d.core.latch_e_stop("service")
-    assert out.e_stop and out.command == BodyCommand()
-    assert d.core.e_stop_reason == "service"
-    ok, _ = d.core.reset_e_stop()
-    assert ok and not d.core.e_stop
+    d.send(lin=1.0, pressed=(DEADMAN, ESTOP))
+    d.bridge(True)
+    d.send(lin=1.0, pressed=(DEADMAN,))
+    d.send(lin=1.0, pressed=(DEADMAN, BACK, START))
+    assert d.requests == [LATCH, RESET]
+    out = d.core.reset_answered(True)  # answered, the state not yet: still latched ...
+    assert out.e_stop and out.request is WITHDRAW  # ... but teleop's own request is over
+    out = d.bridge(False)
+    assert not out.e_stop and out.request is None
     # deadman still held since before the e-stop: no motion until it is released once
     assert d.send(lin=1.0, pressed=(DEADMAN,)).command is None
     assert d.send(lin=1.0).command is None
     assert d.send(lin=1.0, pressed=(DEADMAN,)).command == BodyCommand(0.05, 0.0)
 
 
-def test_service_reset_refused_while_button_held():
+def test_a_restarted_teleop_asks_nothing_and_learns_the_latch_from_the_bridge():
+    """Issue 10: teleop killed while latched and restarted. The new one must not clear the
+    e-stop: it asks for nothing at start, and the bridge's latched state stops it."""
     d = Driver()
-    d.send(pressed=(ESTOP,))
-    ok, message = d.core.reset_e_stop()
-    assert not ok and "still pressed" in message
-    assert d.core.e_stop
+    assert not d.core.e_stop and d.requests == []
+    out = d.bridge(True)  # the latched e_stop_state, delivered at subscription
+    assert out.e_stop and out.request is None
+    for _ in range(5):
+        assert d.send(lin=1.0, pressed=(DEADMAN, TURBO)).command is None
+    assert d.core.e_stop_reason == "latched at the bridge" and d.requests == []
+
+
+def test_latched_by_someone_else_while_driving_stops_once():
+    d = Driver()
+    d.send(lin=1.0, pressed=(DEADMAN,))
+    assert d.bridge(True).command == BodyCommand()
+    assert d.send(lin=1.0, pressed=(DEADMAN,)).command is None
+    assert d.bridge(False).request is None and not d.core.e_stop
+
+
+def test_a_failed_reset_keeps_the_pending_request():
+    d = Driver()
+    d.send(pressed=(ESTOP,))  # the bridge never answers (not running)
     d.send()
-    assert d.core.reset_e_stop()[0]
+    d.send(pressed=(BACK, START))
+    assert d.core.reset_answered(False).e_stop
+    out = d.core.reset_answered(True)  # e.g. the bridge was not latched: the request is over
+    assert not out.e_stop and out.request is WITHDRAW
 
 
 def test_reconfigure_stops_motion():
@@ -283,8 +349,8 @@ def test_bad_config_rejected(kwargs, match):
 def test_reset_buttons_all_unused_disables_button_reset():
     cfg = replace(MINIMAL, axis_linear_x=1, e_stop_button=1, reset_e_stop_buttons=(-1, -1))
     core = JoyTeleop(cfg)
-    core.update(JoySample(0.0, (0.0, 0.0, 0.0, 0.0), (0, 1)), 0.0)
+    assert core.update(JoySample(0.0, (0.0, 0.0, 0.0, 0.0), (0, 1)), 0.0).request is LATCH
     assert core.e_stop
-    core.update(JoySample(0.1, (0.0, 0.0, 0.0, 0.0), (0, 0)), 0.1)
+    assert core.update(JoySample(0.1, (0.0, 0.0, 0.0, 0.0), (0, 0)), 0.1).request is None
     assert core.e_stop
     assert cfg.buttons_needed == 2

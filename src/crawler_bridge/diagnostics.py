@@ -1,5 +1,6 @@
-"""The bridge's own health on ``/diagnostics``: the watchdog, safety, inputs and loop statuses,
-the error counters behind them, and when a publication is due (pure: no rclpy)."""
+"""The bridge's own health on ``/diagnostics``: the watchdog, safety (e-stop latch with who
+latched and who cleared it, enabling, arming), inputs (malformed and clamped commands) and loop
+statuses, the error counters behind them, and when a publication is due (pure: no rclpy)."""
 
 from __future__ import annotations
 
@@ -13,8 +14,9 @@ from crawler_msgs_py.messages import Diagnostic, Level
 class BridgeDiagnostics:
     """Statuses of one bridge and its publication record.
 
-    ``malformed`` (per command stream) and ``backend_errors`` count since the start; a status
-    warns of those new since the last publication (`published`), and the loop's rates are
+    ``malformed`` (per command stream), the gate's clamped commands and ``backend_errors``
+    count since the start; a status warns of those new since the last publication
+    (`published`, of the entries last computed by `statuses`), and the loop's rates are
     measured over the same span. ``wall_s`` is monotonic wall time, ``backend_s`` backend time
     (s).
     """
@@ -23,6 +25,8 @@ class BridgeDiagnostics:
         self.malformed = dict.fromkeys(STREAMS, 0)
         self.backend_errors = 0
         self._seen_malformed = dict(self.malformed)
+        self._seen_clamped = dict.fromkeys(STREAMS, 0)
+        self._clamped_now = dict(self._seen_clamped)
         self._seen_backend_errors = 0
         self._levels: dict[str, Level] = {}
         self._published_wall_s = -1e9
@@ -54,22 +58,44 @@ class BridgeDiagnostics:
             values | {"command_timeout_s": str(gate.timeout_s)},
         )
 
+        latch = gate.latch
         if gate.e_stop:
-            safety = (Level.ERROR, "e-stop latched: holding")
+            safety = (Level.ERROR, f"e-stop latched: holding (by {latch.latched_by})")
         elif not gate.enabled:
             safety = (Level.WARN, "disarmed: released")
+        elif not gate.armed:
+            safety = (
+                Level.WARN,
+                f"waiting for the first commands on {list(gate.waiting_for)}: holding",
+            )
         else:
             safety = (Level.OK, "armed")
-        safety_status = Diagnostic(prefix + "safety", *safety)
+        safety_values = latch.values() | {
+            "enabled": str(gate.enabled),
+            "armed": str(gate.armed),
+            "arm_streams": ",".join(gate.arm_streams),
+        }
+        safety_status = Diagnostic(prefix + "safety", *safety, safety_values)
 
         new_bad = {s: self.malformed[s] - self._seen_malformed[s] for s in STREAMS}
         bad = {s: n for s, n in new_bad.items() if n}
+        clamped = {s: gate.clamped(s) for s in STREAMS}
+        new_clamped = {s: n - self._seen_clamped[s] for s, n in clamped.items()}
+        clipped = {s: n for s, n in new_clamped.items() if n}
+        problems = ([f"malformed messages ignored: {bad}"] if bad else []) + (
+            [f"commands clamped to the limits: {clipped}"] if clipped else []
+        )
+        input_values = {f"{s}.malformed": str(self.malformed[s]) for s in STREAMS}
+        input_values |= {f"{s}.clamped": str(clamped[s]) for s in STREAMS}
+        if gate.limits is not None:
+            input_values |= {f"limit.{k}": str(v) for k, v in vars(gate.limits).items()}
         inputs = Diagnostic(
             prefix + "inputs",
-            Level.WARN if bad else Level.OK,
-            f"malformed messages ignored: {bad}" if bad else "no malformed messages",
-            {f"{s}.malformed": str(self.malformed[s]) for s in STREAMS},
+            Level.WARN if problems else Level.OK,
+            "; ".join(problems) if problems else "no malformed or clamped commands",
+            input_values,
         )
+        self._clamped_now = clamped
 
         mark_wall, mark_sim, mark_cycles = self._rate_mark
         elapsed = max(wall_s - mark_wall, 1e-9)
@@ -113,4 +139,5 @@ class BridgeDiagnostics:
         self._published_wall_s = wall_s
         self._rate_mark = (wall_s, backend_s, cycles)
         self._seen_malformed = dict(self.malformed)
+        self._seen_clamped = dict(self._clamped_now)
         self._seen_backend_errors = self.backend_errors

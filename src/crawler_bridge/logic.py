@@ -1,9 +1,10 @@
 """Pure decision logic of the bridge node (no rclpy): what to actuate, and when to step.
 
-- :class:`CommandGate` holds the newest command of each stream and turns it into the
-  :class:`RobotCommand` the backend gets: a stream silent for longer than ``timeout_s`` of
-  backend time holds (the watchdog: no motion, the clamping kept), everything holds while the
-  e-stop is latched, and only disarming releases (zero).
+- :class:`CommandGate` holds the newest command of each stream, clamped to the robot's limits,
+  and turns it into the :class:`RobotCommand` the backend gets: a stream silent for longer than
+  ``timeout_s`` of backend time holds (the watchdog: no motion, the clamping kept), everything
+  holds while the e-stop is latched and until every controller has commanded (arming), and
+  only disarming releases (zero).
 - :class:`Lockstep` decides whether the controllers have answered the last published state, with
   a wall-clock fallback so that a dead controller can never deadlock the simulation.
 - :class:`Pacer` holds backend time to a real-time factor of wall time (0 = as fast as possible).
@@ -16,6 +17,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import Enum, StrEnum
 
+from crawler_bridge.safety import CommandLimits, EStopLatch
 from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand
 from crawler_msgs_py.names import Topics
 
@@ -39,30 +41,53 @@ class _Held:
     received_s: float = -math.inf
     status: StreamStatus = StreamStatus.IDLE
     timeouts: int = 0
+    commanded: bool = False  # a valid command arrived since start or the last enable
+    clamped: int = 0  # commands clamped to the limits since start
 
 
 class CommandGate:
-    """Newest command per stream, the command watchdog, e-stop and arming.
+    """Newest command per stream, the command watchdog, the e-stop latch, arming and clamping.
 
     ``timeout_s`` (backend time, s) must be > 0. A stream not commanded since start (or since a
     disarm) actuates its part of ``idle`` — what the backend does before any command, e.g. the
     sim's SEAs holding their start preload; default zero. The safe state holds the robot: a
-    stream whose commands stopped, and every stream while the e-stop is latched, actuates the
-    hold of its last command (`ModuleCommand.hold`: drives and roll at zero speed with their
-    feed-forward, the SEAs keeping their clamping torque; ``idle`` where nothing was commanded
-    yet). After the e-stop is cleared the holds stay until fresh commands arrive. Only disarming
-    releases (zero). Events (watchdog trips, resumptions, e-stop and arming changes) are queued
-    as one-line texts for the node to log; see :meth:`drain_events`.
+    stream whose commands stopped, every stream while the e-stop is latched and every stream
+    until the bridge is *armed* actuates the hold of its last command (`ModuleCommand.hold`:
+    drives and roll at zero speed with their feed-forward, the SEAs keeping their clamping
+    torque; ``idle`` where nothing was commanded yet). The gate arms once every stream of
+    ``arm_streams`` has sent a valid command (empty: at once), again after every enable. The
+    e-stop (:class:`~crawler_bridge.safety.EStopLatch`) is latched by anyone and cleared only by
+    a named :meth:`reset_e_stop`; after the clear the holds stay until fresh commands arrive.
+    Only disarming releases (zero). With ``limits`` every accepted command is first clamped to
+    them (counted per stream). Events (watchdog trips, resumptions, e-stop, arming and enable
+    changes) are queued as one-line texts for the node to log; see :meth:`drain_events`.
+
+    Raises ValueError for a bad timeout or an unknown stream in ``arm_streams``.
     """
 
-    def __init__(self, timeout_s: float, idle: RobotCommand | None = None) -> None:
+    def __init__(
+        self,
+        timeout_s: float,
+        idle: RobotCommand | None = None,
+        *,
+        arm_streams: Sequence[str] = STREAMS,
+        limits: CommandLimits | None = None,
+    ) -> None:
         self.timeout_s = timeout_s
+        unknown = sorted(set(arm_streams) - set(STREAMS))
+        if unknown:
+            raise ValueError(f"arm streams {unknown} are not command streams {STREAMS}")
+        self.arm_streams = tuple(s for s in STREAMS if s in arm_streams)
+        self.limits = limits
         idle = RobotCommand.zero() if idle is None else idle
         self._idle = {Topics.MODULE_COMMANDS: idle.module, Topics.SEA_COMMANDS: idle.sea}
         self._zero = {name: cls.zero() for name, cls in _STREAM_TYPES.items()}
-        self.e_stop = False
+        self.latch = EStopLatch()
         self.enabled = True
         self._held = {name: _Held() for name in STREAMS}
+        self._armed = not self.arm_streams
+        #: True once the gate has armed (since start; a disarm does not reset it).
+        self.ever_armed = self._armed
         self._events: list[str] = []
 
     @property
@@ -75,8 +100,24 @@ class CommandGate:
             raise ValueError(f"command timeout must be > 0 s, got {value}")
         self._timeout_s = float(value)
 
-    def accept(self, command: ModuleCommand | SeaCommand, now_s: float) -> None:
-        """Hold ``command`` (a validated contract dataclass) received at backend time ``now_s``.
+    @property
+    def e_stop(self) -> bool:
+        """True while the e-stop is latched."""
+        return self.latch.latched
+
+    @property
+    def armed(self) -> bool:
+        """Enabled, and every stream of ``arm_streams`` has commanded since the last enable."""
+        return self.enabled and self._armed
+
+    @property
+    def waiting_for(self) -> tuple[str, ...]:
+        """The arm streams that have not commanded yet (empty once armed)."""
+        return tuple(s for s in self.arm_streams if not self._held[s].commanded)
+
+    def accept(self, command: ModuleCommand | SeaCommand, now_s: float) -> tuple[str, ...]:
+        """Hold ``command`` (a validated contract dataclass) received at backend time ``now_s``,
+        clamped to the limits; returns what the clamp clipped (empty: nothing).
 
         While the e-stop is latched a command only shows that its stream is alive: the hold
         keeps what was actuated when it latched (a controller's own output then, e.g. zero SEA
@@ -84,39 +125,65 @@ class CommandGate:
         """
         stream = next(name for name, cls in _STREAM_TYPES.items() if isinstance(command, cls))
         held = self._held[stream]
+        clipped: tuple[str, ...] = ()
+        if self.limits is not None:
+            command, clipped = self.limits.clamp(command)
+            held.clamped += bool(clipped)
         held.received_s = now_s
         if not self.e_stop:
             held.command = command
+        held.commanded = True
+        if self.enabled and not self._armed and not self.waiting_for:
+            self._armed = self.ever_armed = True
+            self._events.append(f"armed: every command stream has commanded {self.arm_streams}")
+        return clipped
 
-    def set_e_stop(self, active: bool) -> bool:
-        """Latch (True) or clear (False) the e-stop; returns True when the state changed.
+    def latch_e_stop(self, who: str, now_s: float) -> bool:
+        """Latch the e-stop on behalf of ``who`` at backend time ``now_s``; True if it was not
+        latched (a repeat changes nothing)."""
+        if not self.latch.latch(who, now_s):
+            return False
+        self._events.append(
+            f"e-stop latched: holding (zero speed, clamping kept); by {self.latch.latched_by}"
+        )
+        return True
+
+    def reset_e_stop(self, who: str, now_s: float) -> tuple[bool, str]:
+        """Clear the e-stop on behalf of ``who`` (required); returns (success, message).
 
         Clearing keeps the robot held: only commands sent after the clear move it.
         """
-        if active == self.e_stop:
-            return False
-        self.e_stop = active
-        if active:
-            self._events.append("e-stop latched: holding (zero speed, clamping kept)")
-        else:
+        was = self.e_stop
+        ok, message = self.latch.reset(who, now_s)
+        if ok and was:
             for held in self._held.values():
                 held.received_s = -math.inf
-            self._events.append("e-stop cleared: holding until fresh commands arrive")
-        return True
+            self._events.append(f"{message}: holding until fresh commands arrive")
+        elif not ok:
+            self._events.append(f"e-stop reset {message}")
+        return ok, message
 
     def set_enabled(self, enabled: bool) -> bool:
         """Arm (True) or disarm (False) the actuators; returns True when the state changed.
 
         Disarming is the one explicit release: every actuator gets zero (the robot is no longer
-        clamped) and the held commands are dropped.
+        clamped) and the held commands are dropped. Enabling arms again once every arm stream
+        has sent a fresh command.
         """
         if enabled == self.enabled:
             return False
         self.enabled = enabled
-        if not enabled:
+        if enabled:
+            self._armed = not self.arm_streams
+            for held in self._held.values():
+                held.commanded = False
+            waiting = f": holding until {self.arm_streams} command" if self.arm_streams else ""
+            self._events.append(f"actuators enabled{waiting}")
+        else:
             for held in self._held.values():
                 held.command, held.received_s, held.status = None, -math.inf, StreamStatus.IDLE
-        self._events.append("actuators armed" if enabled else "actuators disarmed: released")
+                held.commanded = False
+            self._events.append("actuators disarmed: released")
         return True
 
     def command(self, now_s: float) -> RobotCommand:
@@ -140,7 +207,7 @@ class CommandGate:
             last = self._idle[stream] if held.command is None else held.command
             if not self.enabled:
                 parts[stream] = self._zero[stream]
-            elif self.e_stop or held.status is StreamStatus.TIMED_OUT:
+            elif self.e_stop or not self._armed or held.status is StreamStatus.TIMED_OUT:
                 parts[stream] = last.hold()
             else:
                 parts[stream] = last
@@ -152,6 +219,10 @@ class CommandGate:
     def timeouts(self, stream: str) -> int:
         """How often ``stream``'s watchdog has tripped since start."""
         return self._held[stream].timeouts
+
+    def clamped(self, stream: str) -> int:
+        """How many of ``stream``'s commands were clamped to the limits since start."""
+        return self._held[stream].clamped
 
     def age_s(self, stream: str, now_s: float) -> float:
         """Backend time since ``stream``'s last command (inf if none is held)."""

@@ -1,16 +1,21 @@
 """The bridge node: exposes any :class:`~crawler_msgs_py.backend.Backend` on the contract topics.
 
-Thin by design: the decisions live in :mod:`crawler_bridge.logic`, the publishers in
-:mod:`crawler_bridge.publishers`, its own statuses in :mod:`crawler_bridge.diagnostics`; this node
+Thin by design: the decisions live in :mod:`crawler_bridge.logic` and :mod:`crawler_bridge.safety`,
+the publishers in :mod:`crawler_bridge.publishers`, the e-stop and enable interfaces in
+:mod:`crawler_bridge.safety_interfaces`, its own statuses in :mod:`crawler_bridge.diagnostics`,
+its parameters in :mod:`crawler_bridge.params`; this node
 converts messages and parameters, owns the backend's start/stop, and drives the step loop:
 
     write(gated command) → advance(1 / publish_rate_hz) → read() → publish
 
 Publishes ``/clock`` (simulated backends only), ``joint_states``, ``imu``, ``ground_truth/pose``
 and ``ground_truth/contacts`` (when the backend gives them), ``robot_description`` (latched, when
-the backend has one) and ``/diagnostics``; subscribes ``module_commands``, ``sea_commands`` and
-``e_stop``; serves ``enable``. Its timers run on the steady clock: the bridge is the time source
-and never waits on ``/clock`` itself.
+the backend has one), ``e_stop_state`` (latched) and ``/diagnostics``; subscribes
+``module_commands``, ``sea_commands`` and ``e_stop``; serves ``enable``, ``e_stop`` and
+``reset_e_stop``. Every command is clamped to the limits of ``robot.yaml``; the robot holds
+until every stream of ``arm_streams`` has commanded (a simulated robot's time stands still
+until then, ``wait_for_controllers``). Its timers run on the steady clock: the
+bridge is the time source and never waits on ``/clock`` itself.
 """
 
 from __future__ import annotations
@@ -23,15 +28,18 @@ from typing import Any
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import String
-from std_srvs.srv import SetBool
 
 from crawler_bridge.diagnostics import BridgeDiagnostics
-from crawler_bridge.logic import STREAMS, CommandGate, Decision, Lockstep, Pacer
+from crawler_bridge.logic import CommandGate, Decision, Lockstep, Pacer
+from crawler_bridge.params import BACKEND_SPEC, BRIDGE_SPECS
 from crawler_bridge.publishers import BridgePublishers
 from crawler_bridge.registry import BackendFactory, load_plugin, registered_backends
+from crawler_bridge.safety import CommandLimits, measured_hold
+from crawler_bridge.safety_interfaces import SafetyInterfaces
 from crawler_control.params import declare
+from crawler_model.config import load_robot_file
 from crawler_model.params import ParamSpec
-from crawler_msgs_py.backend import BACKENDS, Backend, BackendSample
+from crawler_msgs_py.backend import Backend, BackendSample
 from crawler_msgs_py.errors import MalformedMessageError
 from crawler_msgs_py.messages import (
     Diagnostic,
@@ -40,72 +48,8 @@ from crawler_msgs_py.messages import (
     diagnostic_array,
     stamp_to_s,
 )
-from crawler_msgs_py.names import Services, Topics
+from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS
-
-MODES = ("free_run", "lockstep")
-
-#: Parameters of every bridge (see docs/interfaces.md, "Node: sim_bridge").
-BRIDGE_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec(
-        "mode",
-        "free_run",
-        "free_run: step at real_time_factor; lockstep: step when the controllers have answered "
-        "the last state (lockstep_topics), or after lockstep_timeout_s",
-        choices=MODES,
-    ),
-    ParamSpec(
-        "publish_rate_hz",
-        1000.0,
-        "state publish rate, Hz; each cycle advances the backend by 1/publish_rate_hz s",
-        lo=1.0,
-        hi=5000.0,
-        read_only=True,
-    ),
-    ParamSpec(
-        "real_time_factor",
-        1.0,
-        "backend time per wall time when free-running (0 = as fast as possible)",
-        lo=0.0,
-        hi=1000.0,
-    ),
-    ParamSpec(
-        "command_timeout_s",
-        0.2,
-        "watchdog: a command stream silent this long (backend time, s) is zeroed",
-        lo=0.001,
-        hi=60.0,
-    ),
-    ParamSpec(
-        "lockstep_topics",
-        [Topics.MODULE_COMMANDS],
-        "command topics that must answer each state in lockstep mode",
-        choices=STREAMS,
-    ),
-    ParamSpec(
-        "lockstep_timeout_s",
-        0.5,
-        "lockstep fallback: step anyway after this much wall time without answers, s",
-        lo=0.001,
-        hi=60.0,
-    ),
-    ParamSpec(
-        "diagnostics_rate_hz",
-        1.0,
-        "/diagnostics publish rate (plus on every level change), Hz (wall time)",
-        lo=0.1,
-        hi=10.0,
-    ),
-)
-
-#: The bridge's ``backend`` parameter: which registered backend drives the robot.
-BACKEND_SPEC = ParamSpec(
-    "backend",
-    "sim",
-    "which backend drives the robot: " + ", ".join(BACKENDS),
-    read_only=True,
-    choices=BACKENDS,
-)
 
 _COMMAND_TYPES = {Topics.MODULE_COMMANDS: ModuleCommand, Topics.SEA_COMMANDS: SeaCommand}
 # At real_time_factor 0 one tick steps for up to this much wall time before the executor
@@ -115,6 +59,7 @@ _BURST_S = 0.01
 _DIAG_CHECK_S = 0.1  # how often levels are checked for a change (wall time) ...
 # ... and in backend time, so that a lockstep run sees the same transients on every run
 _DIAG_CHECK_BACKEND_S = 0.01
+_WAIT_REPUBLISH_S = 0.1  # while waiting for the controllers: the state again (wall time)
 
 
 class BridgeNode(Node):
@@ -165,7 +110,6 @@ class BridgeNode(Node):
         self.params: dict[str, Any] = declare(self, BRIDGE_SPECS + specs, self._on_params)
         self.backend = backend if isinstance(backend, Backend) else backend(self.params)
         self._dt_s = 1.0 / self.params["publish_rate_hz"]
-        self._gate = CommandGate(self.params["command_timeout_s"], self.backend.initial_command())
         self._pacer = Pacer(self.params["real_time_factor"])
         self._lockstep = self._make_lockstep(self.params)
         self.cycles = 0
@@ -185,21 +129,30 @@ class BridgeNode(Node):
                 lambda msg, stream=stream, cls=cls: self._on_command(msg, stream, cls),
                 spec.qos,
             )
-        e_stop = TOPICS[Topics.E_STOP]
-        self.create_subscription(e_stop.msg_type, e_stop.name, self._on_e_stop, e_stop.qos)
-        self.create_service(SetBool, Services.ENABLE, self._on_enable)
 
         self.backend.start()
         self._next_diag_backend_s = self.backend.now_s() + _DIAG_CHECK_BACKEND_S
         self._health = BridgeDiagnostics(time.monotonic(), self.backend.now_s())
         self._publish_description()
         sample = self.backend.read()
+        limits = CommandLimits.from_robot(load_robot_file().robot)
+        idle = self.backend.initial_command() or measured_hold(sample.state, limits)
+        self._gate = CommandGate(
+            self.params["command_timeout_s"],
+            idle,
+            arm_streams=self.params["arm_streams"],
+            limits=limits,
+        )
+        self.safety = SafetyInterfaces(
+            self, self._gate, self.backend.now_s, self._hook, self._changed
+        )
         self._outputs.create(sample, self.backend.simulated)
         if not paused:
             self._publish_sample(sample)
         self._step_timer = self._fallback_timer = None
         self._make_timers()
         self.create_timer(_DIAG_CHECK_S, self._check_diagnostics, clock=self._steady)
+        self.create_timer(_WAIT_REPUBLISH_S, self._republish_while_waiting, clock=self._steady)
         self._check_diagnostics()
 
     # -- parameters ---------------------------------------------------------------------------
@@ -232,8 +185,9 @@ class BridgeNode(Node):
         self._sync_step_timer()
 
     def _sync_step_timer(self) -> None:
-        """Step timer on while stepping is possible; in lockstep only while no stream is awaited."""
-        free = not (self._paused or self._stopped or self._ended()) and (
+        """Step timer on while stepping is possible (not while waiting for the controllers); in
+        lockstep only while no stream is awaited."""
+        free = not (self._paused or self._stopped or self._ended() or self._waiting()) and (
             self._lockstep is None or not self._lockstep.awaited
         )
         if free == self._step_timer.is_canceled():
@@ -269,28 +223,29 @@ class BridgeNode(Node):
             self.get_logger().warning(f"ignored malformed {stream}: {exc}", throttle_duration_sec=5)
             self._check_diagnostics()
             return
-        self._gate.accept(command, self.backend.now_s())
+        waiting = self._waiting()
+        clipped = self._gate.accept(command, self.backend.now_s())
+        if waiting and not self._waiting():  # armed: backend time starts
+            self._pacer.reset()
+            self._sync_step_timer()
+        if clipped:
+            self.get_logger().warning(
+                f"{stream} clamped to the robot's limits: {', '.join(clipped)}",
+                throttle_duration_sec=5,
+            )
+        if self._gate.has_events:
+            self._changed()
         if self._lockstep is not None and self._lockstep.answer(
             stream, stamp_to_s(msg.header.stamp)
         ):
             self._tick()
 
-    def _on_e_stop(self, msg: Any) -> None:
-        latched = bool(msg.data)
-        changed = self._gate.set_e_stop(latched)
-        self._call_backend(self.backend.set_e_stop, latched)
-        if changed:
-            self._log_events()
-            self._check_diagnostics()
-
-    def _on_enable(self, request: SetBool.Request, response: SetBool.Response):
-        self._gate.set_enabled(bool(request.data))
-        self._call_backend(self.backend.set_enabled, bool(request.data))
+    def _changed(self) -> None:
         self._log_events()
         self._check_diagnostics()
-        response.success = True
-        response.message = "armed" if self._gate.enabled else "disarmed"
-        return response
+
+    def _hook(self, name: str, value: bool) -> None:
+        self._call_backend(getattr(self.backend, name), value)
 
     def _call_backend(self, hook: Callable[[bool], None], value: bool) -> None:
         """A backend safety hook; its failure is a backend error, not the node's end."""
@@ -350,10 +305,26 @@ class BridgeNode(Node):
             if self._step_timer is not None:
                 self._sync_step_timer()
 
+    def _waiting(self) -> bool:
+        """A simulated backend's time stands still until the gate has first armed."""
+        return (
+            self.backend.simulated
+            and self.params["wait_for_controllers"]
+            and not self._gate.ever_armed
+        )
+
+    def _republish_while_waiting(self) -> None:
+        """The current state again, for controllers started after the bridge to answer."""
+        if self._waiting() and not (self._paused or self._stopped):
+            self._publish_sample(self.backend.read())
+
     def _step_burst(self) -> None:
         start = time.monotonic()
         wall = start
-        while not (self._paused or self._stopped or self._ended()) and self.context.ok():
+        while (
+            not (self._paused or self._stopped or self._ended() or self._waiting())
+            and self.context.ok()
+        ):
             now = self.backend.now_s()
             if not self._pacer.allowed(wall, now):
                 return

@@ -4,7 +4,8 @@
 Thin shell around :class:`crawler_control.module_sync.ModuleSync`. One command is published
 per joint-state sample (so a lockstep bridge always gets its answer), the hold included
 (zero speed, the drives' weight feed-forward kept); a watchdog on the node clock publishes the
-hold once when joint states go silent.
+hold once when joint states go silent. It holds while the bridge's ``e_stop_state`` (the one
+e-stop latch, latched topic: a restarted node learns it) says latched.
 Robot geometry (sprocket radius, module diameter, weight) and the speed limits (the drive and
 roll motors' no-load speeds) come from ``config/robot.yaml``; the parameters are
 :data:`crawler_control.module_sync.MODULE_SYNC_SPECS`, ``load.source`` and the online
@@ -68,7 +69,7 @@ class ModuleSyncNode(ControllerNode):
                 Topics.JOINT_STATES: self._on_state,
                 Topics.BODY_COMMAND: self._on_cmd,
                 Topics.ROLL_COMMAND: self._on_roll,
-                Topics.E_STOP: self._on_e_stop,
+                Topics.E_STOP_STATE: self._on_e_stop,
                 Topics.IMU: self._on_imu,
             }
         )

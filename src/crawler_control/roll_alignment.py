@@ -198,6 +198,13 @@ class RollAlignment:
         self._finish(Phase.CANCELLED, "cancelled")
         return True
 
+    def abort(self, reason: str) -> RollOutput | None:
+        """Abort a running alignment (e.g. on an e-stop): its final 0 (then nothing, the roll
+        channel handed back); None if none was running."""
+        if self.phase is not Phase.ALIGNING:
+            return None
+        return self._abort(reason)
+
     def measure(self, imu: ImuState) -> tuple[float, float, float]:
         """(roll about the pipe axis rad, its rate rad/s, sign of body x along the axis)."""
         axis = self.config.axis

@@ -4,7 +4,9 @@ Thin shell around :class:`crawler_control.roll_alignment.RollAlignment`. A new t
 latched ``roll_target`` topic engages it; while aligning, every IMU sample gives one body roll
 rate on ``roll_alignment/cmd_roll`` (module_sync lets it replace the teleop roll while fresh);
 on done, cancel (service ``roll_alignment/cancel``) or abort one final 0 is published and then
-nothing, which hands the roll channel back to teleop. The parameters are
+nothing, which hands the roll channel back to teleop. While the bridge's ``e_stop_state`` (the
+one e-stop latch, latched) says latched, a running alignment is aborted and new targets are
+refused (roll holds; publish the target again after the reset). The parameters are
 :data:`crawler_control.roll_alignment.ROLL_ALIGNMENT_SPECS`.
 """
 
@@ -38,7 +40,14 @@ class RollAlignmentNode(ControllerNode):
         super().__init__(node_name, **node_kwargs)
         self.core = RollAlignment(self.config)
         self._pub = self.publisher(Topics.ROLL_COMMAND)
-        self.subscribe({Topics.IMU: self._on_imu, Topics.ROLL_TARGET: self._on_target})
+        self.e_stop = False
+        self.subscribe(
+            {
+                Topics.IMU: self._on_imu,
+                Topics.ROLL_TARGET: self._on_target,
+                Topics.E_STOP_STATE: self._on_e_stop,
+            }
+        )
         self.create_service(Trigger, Services.ROLL_CANCEL, self._on_cancel)
         self._reported = Phase.IDLE
         self.start_watchdog(self.config.imu_timeout_s / 2.0, self._emit)
@@ -68,7 +77,17 @@ class RollAlignmentNode(ControllerNode):
         return [self.status("alignment", Level.OK, core.phase.value, **values)]
 
     # -- callbacks ----------------------------------------------------------------------------
+    def _on_e_stop(self, msg: Any) -> None:
+        self.e_stop = bool(msg.data)
+        if self.e_stop:
+            self._emit(self.core.abort("e-stop latched"))
+
     def _on_target(self, msg: Float64) -> None:
+        if self.e_stop:
+            self.reject(
+                Topics.ROLL_TARGET, "e-stop latched: publish the target again after the reset"
+            )
+            return
         try:
             self.core.engage(float(msg.data))
         except ValueError as exc:

@@ -22,8 +22,10 @@ deflection_limit_rad trips a latched fault until :meth:`reset_fault` with the jo
 the limits; the fault, a latched e-stop, a joint-state sample older than state_timeout_s, or
 none for that long, give the hold: the last torque command, within ±torque_limit_nm — the
 SEAs keep clamping, since zero torque would unwind the springs and drop a climbing robot (the
-e-stop and stale states are not latched: control resumes bumplessly, the reference restarting
-from the measured torque).
+e-stop and stale states are not latched: control resumes bumplessly, the reference and the
+output restarting from the measured torque). Until a setpoint is given the controller holds the
+torque it measures when control starts (it never tracks a setpoint nobody asked for), and a hold
+before any control holds the torque measured at the first sample.
 
 The setpoint scheduler (:func:`scheduled_setpoints`) takes τ2, τ3 from the statics optimiser
 for a given pipe (diameter, μ, incline, roll, margin); the online source
@@ -227,9 +229,11 @@ class SeaAxis:
         return self.gains.k_i * self._integral
 
     def reset(self, torque_nm: float) -> None:
-        """Bumpless restart: the reference starts at the measured torque, output from 0."""
+        """Bumpless restart: the reference and the output start at the measured torque (what
+        the motor must give to hold the spring where it is, within ±max_motor_torque_nm)."""
+        bound = self.limits.max_motor_torque_nm
         self.reference_nm = torque_nm
-        self.output_nm = 0.0
+        self.output_nm = min(max(torque_nm, -bound), bound)
         self._integral = 0.0
 
     def update(self, setpoint_nm: float, torque_nm: float, torque_rate: float, dt: float) -> float:
@@ -273,6 +277,8 @@ class SeaTorqueController:
         self.config = config
         self._axes = [SeaAxis(config.gains, config.limits) for _ in SEA_JOINTS]
         self._setpoint = np.zeros(len(SEA_JOINTS))
+        self._setpoint_given = False
+        self._found_nm: np.ndarray | None = None  # the torque measured at the first sample
         self._fault: str | None = None
         self._safe: str | None = "no joint_states yet"
         self._last_stamp: float | None = None
@@ -292,6 +298,7 @@ class SeaTorqueController:
         :func:`check_setpoint`); the previous setpoint then stays."""
         check_setpoint(setpoint, self.config.limits)
         self._setpoint = setpoint.effort.copy()
+        self._setpoint_given = True
 
     @property
     def setpoint_nm(self) -> np.ndarray:
@@ -327,6 +334,8 @@ class SeaTorqueController:
         lim = self.config.limits
         torque, rate, deflection = self.measure(state)
         self._torque, self._deflection = torque, deflection
+        if self._found_nm is None:
+            self._found_nm = torque.copy()
         if self._fault is None:
             over = [
                 f"{j}: |τ| = {abs(t):.3f} Nm > torque_limit_nm {lim.torque_limit_nm}"
@@ -358,6 +367,8 @@ class SeaTorqueController:
             for axis, t in zip(self._axes, torque, strict=True):
                 axis.reset(float(t))
             self._safe = None
+            if not self._setpoint_given:  # hold what is there until someone asks for a torque
+                self._setpoint = torque.copy()
         out = [
             axis.update(float(sp), float(t), float(r), dt)
             for axis, sp, t, r in zip(self._axes, self._setpoint, torque, rate, strict=True)
@@ -394,11 +405,15 @@ class SeaTorqueController:
         return self._fault
 
     def hold(self, reason: str) -> SeaCommand:
-        """The safe state: keep clamping with the last torque command, within the torque
-        limit (zero SEA torque would unwind the springs and drop a climbing robot)."""
+        """The safe state: keep clamping with the last torque command (before any: the torque
+        measured at the first sample), within the torque limit (zero SEA torque would unwind the
+        springs and drop a climbing robot)."""
         self._safe = reason
         lim = self.config.limits.torque_limit_nm
-        self._last_out = SeaCommand(effort=np.clip(self._last_out.effort, -lim, lim))
+        held = self._last_out.effort
+        if self._last_stamp is None and self._found_nm is not None:
+            held = self._found_nm  # never controlled: keep the torque found at the start
+        self._last_out = SeaCommand(effort=np.clip(held, -lim, lim))
         return self._last_out
 
 

@@ -9,7 +9,8 @@ incline and roll, ``design_mu`` / ``margin``), boosted while the tracks slip
 (:class:`crawler_control.slip_clamping.SlipClamping`, ``slip.*``). With schedule and online the
 node publishes its setpoints on ``sea_setpoints`` itself (online: after every re-solve), so
 they are logged. One command is published per joint-state sample; a watchdog publishes the
-hold (the last torque command: the SEAs keep clamping) once when joint states go silent. A
+hold (the last torque command: the SEAs keep clamping) once when joint states go silent, and
+the hold while the bridge's ``e_stop_state`` (the one e-stop latch, latched) says latched. A
 tripped limit latches a fault (holding, ``/diagnostics`` ERROR) until the
 ``~/reset_fault`` service (std_srvs/Trigger) clears it. The parameters are
 :func:`crawler_control.sea_control.sea_specs`; their hardware defaults (k_s, motor limits,
@@ -64,12 +65,13 @@ class SeaTorqueControllerNode(ControllerNode):
             {
                 Topics.JOINT_STATES: self._on_state,
                 Topics.SEA_SETPOINTS: self._on_setpoint,
-                Topics.E_STOP: self._on_e_stop,
+                Topics.E_STOP_STATE: self._on_e_stop,
                 Topics.IMU: self._on_imu,
             }
         )
         self.create_service(Trigger, "~/reset_fault", self._on_reset)
         self._reported_fault: str | None = None
+        self._commanded = False
         self.start_watchdog(
             sea_config.limits.state_timeout_s / 2.0,
             self._publish,
@@ -153,8 +155,10 @@ class SeaTorqueControllerNode(ControllerNode):
         return out
 
     def publish_safe_state(self) -> None:
-        """The hold: the last torque command (the bridge keeps it; the SEAs keep clamping)."""
-        self._publish(self.core.hold("node shut down"))
+        """The hold: the last torque command (the bridge keeps it; the SEAs keep clamping).
+        Nothing if this node never commanded (the bridge holds what it has)."""
+        if self._commanded:
+            self._publish(self.core.hold("node shut down"))
 
     # -- callbacks ----------------------------------------------------------------------------
     def _use_schedule(self, scheduled: SeaSetpoint | None) -> None:
@@ -230,6 +234,7 @@ class SeaTorqueControllerNode(ControllerNode):
 
     def _publish(self, cmd: SeaCommand, stamp_s: float | None = None) -> None:
         self.publish_command(self._pub, cmd, stamp_s)
+        self._commanded = True
 
 
 def _pair(values: Any) -> str:

@@ -8,13 +8,23 @@ returns what to publish. Rules:
 * releasing the deadman publishes exactly one zero command, then nothing (so another source
   may command the robot);
 * joystick silence longer than ``joy_timeout_s`` while moving publishes one zero command;
-* samples that are malformed (too few axes/buttons for the configured indices, NaN/inf),
+* samples that are malformed (too few axes/buttons for the configured indices, NaN/inf, an
+  axis outside [-1, 1] by more than :data:`AXIS_TOLERANCE`, a button other than 0 or 1),
   repeated or out of order (stamp not newer than the last accepted one) or stale (stamp more
   than ``joy_timeout_s`` away from the clock) are rejected with a reason and never refresh the
   silence timer;
-* the e-stop button latches the e-stop on its press; only :meth:`JoyTeleop.reset_e_stop` (the
-  ``reset_e_stop`` service, or a fresh press of the whole reset-button combination) clears it,
-  and after a reset the deadman must be released once before motion resumes.
+* the e-stop is the bridge's latch (the one authority); teleop follows its state
+  (:meth:`JoyTeleop.bridge_state`, from ``e_stop_state``). The e-stop button's press latches it
+  at once here (no motion from this sample on) and asks the bridge to latch
+  (:attr:`EStopRequest.LATCH`: ``true`` on ``e_stop``); until the bridge reports it latched the
+  request stands, whatever older state arrives. A fresh press of the whole reset-button
+  combination (not while the e-stop button is held) asks the bridge to clear it
+  (:attr:`EStopRequest.RESET`: its ``reset_e_stop`` service); once the bridge has answered
+  that reset, teleop withdraws its own request (:attr:`EStopRequest.WITHDRAW`: ``false`` on
+  ``e_stop``, which clears nothing; until then a restarted bridge latches again from the
+  request). When the bridge reports the e-stop cleared (by anyone's reset) the deadman must be
+  released once before motion resumes. Teleop never asks for anything at start: a restarted
+  teleop learns a latched e-stop from the bridge.
 
 Index ``-1`` means "unused" for every axis and button except the deadman, which is mandatory.
 
@@ -28,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import Any
 
 from crawler_model.params import ParamSpec, resolve
@@ -36,6 +47,8 @@ from crawler_msgs_py.messages import BodyCommand
 UNUSED = -1
 _MAX_BUTTON = 63
 _MAX_AXIS = 31
+#: Joy axes may exceed [-1, 1] by this much (rounding in drivers); used clipped to [-1, 1].
+AXIS_TOLERANCE = 1e-3
 
 TELEOP_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("enable_button", 4, "deadman button index; held = motion allowed", 0, _MAX_BUTTON),
@@ -168,11 +181,19 @@ class TeleopConfig:
 
 @dataclass(frozen=True)
 class JoySample:
-    """One sensor_msgs/Joy: header stamp (s), axes (-1..1) and buttons (non-zero = pressed)."""
+    """One sensor_msgs/Joy: header stamp (s), axes (-1..1) and buttons (1 = pressed, 0 not)."""
 
     stamp_s: float
     axes: tuple[float, ...]
     buttons: tuple[int, ...]
+
+
+class EStopRequest(StrEnum):
+    """What teleop asks of the bridge's e-stop latch."""
+
+    LATCH = "latch"  # publish true on e_stop
+    WITHDRAW = "withdraw"  # publish false on e_stop: teleop's own request is over (clears nothing)
+    RESET = "reset"  # call the bridge's reset_e_stop service
 
 
 @dataclass(frozen=True)
@@ -180,13 +201,15 @@ class TeleopOutput:
     """What the node publishes after one step.
 
     command: a body command to publish now, or None (publish nothing);
-    e_stop: the latched e-stop state (publish on change);
-    rejected: why the input sample was rejected, or None.
+    e_stop: the e-stop as teleop sees it (the bridge's latch, or its own request pending);
+    rejected: why the input sample was rejected, or None;
+    request: what to ask of the bridge's latch now, or None.
     """
 
     command: BodyCommand | None
     e_stop: bool
     rejected: str | None = None
+    request: EStopRequest | None = None
 
 
 @dataclass
@@ -194,7 +217,9 @@ class _State:
     last_stamp_s: float = -math.inf
     last_accept_s: float | None = None
     moving: bool = False
-    e_stop: bool = False
+    requested: bool = False  # teleop latched, the bridge has not reported it latched yet
+    bridge_latched: bool = False  # the bridge's latch, as last reported
+    announced: bool = False  # teleop's request (true) stands on e_stop
     e_stop_reason: str = ""
     rearm_needed: bool = False
     e_stop_pressed: bool = False
@@ -213,8 +238,9 @@ class JoyTeleop:
     # -- inspection -------------------------------------------------------------------------
     @property
     def e_stop(self) -> bool:
-        """True while the e-stop is latched."""
-        return self._s.e_stop
+        """True while the bridge reports the e-stop latched or teleop's own latch request is
+        pending."""
+        return self._s.requested or self._s.bridge_latched
 
     @property
     def e_stop_reason(self) -> str:
@@ -249,7 +275,7 @@ class JoyTeleop:
 
     def stop(self) -> TeleopOutput:
         """Stop driving: one zero command if moving, else nothing."""
-        return TeleopOutput(self._stop(), self._s.e_stop)
+        return TeleopOutput(self._stop(), self.e_stop)
 
     # -- steps ------------------------------------------------------------------------------
     def validate(self, joy: JoySample, now_s: float) -> str | None:
@@ -264,6 +290,12 @@ class JoyTeleop:
         bad = [i for i, a in enumerate(joy.axes) if not math.isfinite(a)]
         if bad:
             return f"joy.axes: non-finite value(s) at index {bad}"
+        bad = [i for i, a in enumerate(joy.axes) if abs(a) > 1.0 + AXIS_TOLERANCE]
+        if bad:
+            return f"joy.axes: value(s) outside [-1, 1] at index {bad}"
+        bad = [i for i, b in enumerate(joy.buttons) if b not in (0, 1)]
+        if bad:
+            return f"joy.buttons: value(s) other than 0 or 1 at index {bad}"
         if not math.isfinite(joy.stamp_s):
             return "joy.header.stamp: not finite"
         if joy.stamp_s <= self._s.last_stamp_s:
@@ -284,40 +316,42 @@ class JoyTeleop:
         s, cfg = self._s, self.config
         if reason is not None:
             s.rejected_count += 1
-            return TeleopOutput(None, s.e_stop, reason)
+            return TeleopOutput(None, self.e_stop, reason)
         s.last_stamp_s = joy.stamp_s
         s.last_accept_s = now_s
         s.timed_out = False
 
         def pressed(i: int) -> bool:
-            return i != UNUSED and joy.buttons[i] != 0
+            return i != UNUSED and joy.buttons[i] == 1
 
+        request = None
         e_stop_pressed = pressed(cfg.e_stop_button)
         combo = cfg.reset_combo
         combo_pressed = bool(combo) and all(pressed(b) for b in combo)
         if e_stop_pressed and not s.e_stop_pressed:
-            self._latch("e-stop button")
+            request = self._latch("e-stop button")
         combo_edge = combo_pressed and not s.combo_pressed
         s.e_stop_pressed, s.combo_pressed = e_stop_pressed, combo_pressed
-        if combo_edge and s.e_stop:
-            self.reset_e_stop()
+        if combo_edge and self.e_stop and not e_stop_pressed:
+            request = EStopRequest.RESET
 
         deadman = pressed(cfg.enable_button)
         if s.rearm_needed and not deadman:
             s.rearm_needed = False
-        if s.e_stop or s.rearm_needed or not deadman:
-            return TeleopOutput(self._stop(), s.e_stop)
+        if self.e_stop or s.rearm_needed or not deadman:
+            return TeleopOutput(self._stop(), self.e_stop, request=request)
         turbo = pressed(cfg.enable_turbo_button)
         lin = cfg.scale_linear_turbo_x if turbo else cfg.scale_linear_x
         rot = cfg.scale_angular_turbo_roll if turbo else cfg.scale_angular_roll
 
         def axis(i: int) -> float:
-            return 0.0 if i == UNUSED else float(joy.axes[i])
+            return 0.0 if i == UNUSED else min(max(float(joy.axes[i]), -1.0), 1.0)
 
         s.moving = True
         return TeleopOutput(
             BodyCommand(lin * axis(cfg.axis_linear_x), rot * axis(cfg.axis_angular_roll)),
-            s.e_stop,
+            self.e_stop,
+            request=request,
         )
 
     def tick(self, now_s: float) -> TeleopOutput:
@@ -326,31 +360,47 @@ class JoyTeleop:
         last = s.last_accept_s
         if s.moving and last is not None and now_s - last > self.config.joy_timeout_s:
             s.timed_out = True
-            return TeleopOutput(self._stop(), s.e_stop)
-        return TeleopOutput(None, s.e_stop)
+            return TeleopOutput(self._stop(), self.e_stop)
+        return TeleopOutput(None, self.e_stop)
 
-    def latch_e_stop(self, reason: str) -> TeleopOutput:
-        """Latch the e-stop (idempotent); one zero command if moving."""
-        self._latch(reason)
-        return TeleopOutput(self._stop(), self._s.e_stop)
+    def bridge_state(self, latched: bool) -> TeleopOutput:
+        """The bridge reported its latch (``e_stop_state``). Latched: teleop follows it (its own
+        request is answered; one zero command if moving). Cleared: the deadman must be released
+        once before motion resumes; a clear reported while teleop's request is pending is older
+        than the request and changes nothing."""
+        s, was = self._s, self.e_stop
+        s.bridge_latched = latched
+        if latched:
+            s.requested = False
+            s.e_stop_reason = s.e_stop_reason or "latched at the bridge"
+        self._cleared(was)
+        return TeleopOutput(self._stop() if self.e_stop else None, self.e_stop)
 
-    def reset_e_stop(self) -> tuple[bool, str]:
-        """Clear a latched e-stop. Returns (success, message).
+    def reset_answered(self, success: bool) -> TeleopOutput:
+        """The bridge answered teleop's reset request. On success teleop's own request is over:
+        withdrawn (``false`` on ``e_stop``; until then a bridge restarted meanwhile latches
+        again from it), and the bridge's state decides from now on."""
+        s, was = self._s, self.e_stop
+        request = None
+        if success:
+            s.requested = False
+            if s.announced:
+                s.announced, request = False, EStopRequest.WITHDRAW
+        self._cleared(was)
+        return TeleopOutput(None, self.e_stop, request=request)
 
-        Refused while the e-stop button is still held. Motion resumes only after the deadman
-        has been released once.
-        """
+    def _cleared(self, was: bool) -> None:
+        """After a change from latched (``was``) to clear: the deadman must be released once."""
+        if was and not self.e_stop:
+            self._s.e_stop_reason, self._s.rearm_needed = "", True
+
+    def _latch(self, reason: str) -> EStopRequest:
         s = self._s
-        if not s.e_stop:
-            return True, "e-stop was not latched"
-        if s.e_stop_pressed:
-            return False, "e-stop button still pressed; release it first"
-        s.e_stop, s.e_stop_reason, s.rearm_needed = False, "", True
-        return True, "e-stop cleared; release the deadman before driving"
-
-    def _latch(self, reason: str) -> None:
-        if not self._s.e_stop:
-            self._s.e_stop, self._s.e_stop_reason = True, reason
+        if not self.e_stop:
+            s.e_stop_reason = reason
+        s.requested = not s.bridge_latched
+        s.announced = True
+        return EStopRequest.LATCH
 
     def _stop(self) -> BodyCommand | None:
         if not self._s.moving:

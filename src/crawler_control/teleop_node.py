@@ -1,9 +1,11 @@
-"""teleop node: ``joy`` → ``cmd_body``, latched ``e_stop``, services ``e_stop``/``reset_e_stop``.
+"""teleop node: ``joy`` → ``cmd_body``; the e-stop button and reset combination to the
+bridge's latch (``e_stop`` topic, ``reset_e_stop`` service), whose ``e_stop_state`` it follows.
 
 Thin shell around :class:`crawler_control.teleop.JoyTeleop` (the rules are documented there).
-Pad profiles: ``config/teleop.yaml`` (scales, timeout) plus ``config/teleop_xbox.yaml`` or
-``config/teleop_ps.yaml`` (axis and button indices); the parameter defaults
-(:data:`crawler_control.teleop.TELEOP_SPECS`) are the Xbox layout.
+Teleop publishes nothing at start: a restarted teleop learns a latched e-stop from the bridge's
+latched ``e_stop_state``. Pad profiles: ``config/teleop.yaml`` (scales, timeout) plus
+``config/teleop_xbox.yaml`` or ``config/teleop_ps.yaml`` (axis and button indices); the
+parameter defaults (:data:`crawler_control.teleop.TELEOP_SPECS`) are the Xbox layout.
 """
 
 from __future__ import annotations
@@ -11,13 +13,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from diagnostic_msgs.srv import AddDiagnostics
 from std_msgs.msg import Bool
-from std_srvs.srv import Trigger
 
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
 from crawler_control.teleop import (
     TELEOP_SPECS,
+    EStopRequest,
     JoySample,
     JoyTeleop,
     TeleopConfig,
@@ -37,11 +40,9 @@ class TeleopNode(ControllerNode):
         self.last_rejected = ""
         self._cmd_pub = self.publisher(Topics.BODY_COMMAND)
         self._e_stop_pub = self.publisher(Topics.E_STOP)
-        self.subscribe({Topics.JOY: self._on_joy})
-        self.create_service(Trigger, Services.E_STOP, self._on_e_stop)
-        self.create_service(Trigger, Services.RESET_E_STOP, self._on_reset)
-        self._published_e_stop = False
-        self._e_stop_pub.publish(Bool(data=False))
+        self._reset = self.create_client(AddDiagnostics, Services.RESET_E_STOP)
+        self.subscribe({Topics.JOY: self._on_joy, Topics.E_STOP_STATE: self._on_e_stop_state})
+        self._shown_e_stop = False
         self._timer = self.create_timer(self.config.joy_timeout_s / 5.0, self._on_tick)
 
     def parameter_specs(self) -> Sequence[ParamSpec]:
@@ -87,28 +88,44 @@ class TeleopNode(ControllerNode):
             self.reject(Topics.JOY, out.rejected)
         self._emit(out)
 
+    def _on_e_stop_state(self, msg: Any) -> None:
+        self._emit(self.core.bridge_state(bool(msg.data)))
+
     def _on_tick(self) -> None:
         out = self.core.tick(self.now_s())
         if out.command is not None:
             self.warn(f"joystick silent for > {self.config.joy_timeout_s} s: stopping")
         self._emit(out)
 
-    def _on_e_stop(self, _request: Trigger.Request, response: Trigger.Response) -> Any:
-        self._emit(self.core.latch_e_stop("e_stop service"))
-        response.success, response.message = True, "e-stop latched"
-        return response
+    def _request_reset(self) -> None:
+        if not self._reset.service_is_ready():
+            self.warn(
+                f"the bridge's {Services.RESET_E_STOP} service is not available: still latched"
+            )
+            return
+        who = f"{self.get_fully_qualified_name()} (reset buttons)"
+        future = self._reset.call_async(AddDiagnostics.Request(load_namespace=who))
+        future.add_done_callback(self._on_reset_answer)
 
-    def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Any:
-        response.success, response.message = self.core.reset_e_stop()
-        self._emit(TeleopOutput(None, self.core.e_stop))
-        return response
+    def _on_reset_answer(self, future: Any) -> None:
+        response = future.result()
+        if response is None:
+            return
+        log = self.get_logger()
+        (log.info if response.success else log.warning)(f"reset_e_stop: {response.message}")
+        self._emit(self.core.reset_answered(response.success))
 
     def _emit(self, out: TeleopOutput) -> None:
         if out.command is not None:
             self._cmd_pub.publish(out.command.to_msg())
-        if out.e_stop != self._published_e_stop:
-            self._published_e_stop = out.e_stop
-            self._e_stop_pub.publish(Bool(data=out.e_stop))
+        if out.request is EStopRequest.LATCH:
+            self._e_stop_pub.publish(Bool(data=True))
+        elif out.request is EStopRequest.WITHDRAW:
+            self._e_stop_pub.publish(Bool(data=False))
+        elif out.request is EStopRequest.RESET:
+            self._request_reset()
+        if out.e_stop != self._shown_e_stop:
+            self._shown_e_stop = out.e_stop
             if out.e_stop:
                 self.get_logger().warning(f"e-stop latched: {self.core.e_stop_reason}")
             else:
