@@ -1,6 +1,10 @@
-"""``omnicrawler stiffness``: output, JSON contract, exit codes and the sweep chart."""
+"""``omnicrawler stiffness``: output, JSON contract, exit codes (every number in a range,
+every output path checked first, Ctrl-C 130) and the sweep chart."""
 
 import json
+import os
+import signal
+import threading
 
 import pytest
 
@@ -89,8 +93,22 @@ def test_given_torques_reproduce_the_paper_table(capsys):
         (["--mu", "0.7", "--model", "adams"], "--model"),
         ([], "--mu"),
         (["--mu", "0.7", "--plot", "x.png"], "--plot"),
-        (["--sweep", "--step-mm", "0"], "step_mm"),
+        (["--sweep", "--step-mm", "0"], "--step-mm: must be in [0.1, 100] mm"),
+        (["--sweep", "--step-mm", "1e-9"], "--step-mm: must be in [0.1, 100] mm"),
+        (["--sweep", "--mus", ",".join(["0.5"] * 21)], "--mus: at most 20 values"),
+        (["--sweep", "--mus", "0.5,3"], "--mus: must be in (0, 2]"),
+        (["--sweep", "--step-mm", "0.1", "--mus", "0.4,0.5,0.6,0.7,0.8,0.9"], "at most 2000"),
         (["--mu", "0.7", "--config", "/nonexistent/robot.yaml"], "not found"),
+        (["--mu", "2.5"], "--mu: must be in (0, 2]"),
+        (["--mu", "nan"], "--mu: must be in (0, 2]"),
+        (["--mu", "0.7", "--incline-deg", "91"], "--incline-deg: must be in [-90, 90] deg"),
+        (["--mu", "0.7", "--roll-deg", "-181"], "--roll-deg: must be in [-180, 180] deg"),
+        (["--mu", "0.7", "--margin", "11"], "--margin: must be in [1, 10]"),
+        (["--mu", "0.7", "--diameter", "0"], "--diameter: must be in (0, 1] m"),
+        (["--torques", "0.1,0.2,1.5,0.1"], "J3 1.5 Nm beyond the joint torque limit ±1 Nm"),
+        (["--torques", "0.6,0.6,0.6,0.6", "--margin", "2"], "joint torque limit"),
+        (["--sweep", "--plot", "chart.txt"], "--plot: chart.txt: must end in .png"),
+        (["--sweep", "--plot", "/proc/x.png"], "on a proc filesystem"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(capsys, argv, needle):
@@ -99,6 +117,33 @@ def test_bad_input_exits_2_with_one_line(capsys, argv, needle):
     assert out == ""
     assert err.endswith("\n") and err.count("\n") == 1
     assert needle in err
+
+
+@pytest.mark.parametrize(
+    ("make", "needle"),
+    [
+        (lambda tmp: tmp, "is a directory"),  # an existing directory, not a file
+        (lambda tmp: tmp / "dir.png", "is a directory"),
+        (lambda tmp: tmp / "file.txt" / "chart.png", "is not a directory"),  # under a file
+    ],
+)
+def test_sweep_plot_path_is_checked_before_the_sweep(capsys, tmp_path, make, needle):
+    (tmp_path / "file.txt").write_text("")
+    (tmp_path / "dir.png").mkdir()
+    code, out, err = run(capsys, "--sweep", "--plot", str(make(tmp_path)))
+    assert code == 2 and out == "" and err.count("\n") == 1 and needle in err
+
+
+def test_ctrl_c_in_a_sweep_exits_130_with_one_line(capsys):
+    """A real SIGINT to this process while the sweep solves (~1400 cases, seconds)."""
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        code, out, err = run(capsys, "--sweep", "--step-mm", "0.1", "--json")
+    finally:
+        timer.cancel()
+    assert code == 130 and out == ""
+    assert err == "omnicrawler: interrupted\n"
 
 
 def test_no_subcommand_exits_2(capsys):

@@ -2,13 +2,15 @@
 
 A subcommand is a `Subcommand` (name, help, add_arguments, handler) in `SUBCOMMANDS`; adding
 one (e.g. ``run``) is one more entry there. Handlers return the exit code: 0 ok, 1 infeasible
-design, 2 bad input (raised as `UsageError`, printed as one line on stderr).
+design, 2 bad input (raised as `UsageError`, printed as one line on stderr); Ctrl-C exits 130
+with one line.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -16,15 +18,21 @@ from pathlib import Path
 
 import numpy as np
 
+from crawler_bringup import bag, envelope_command
 from crawler_bringup import run as run_command
+from crawler_bringup.arguments import PLOT_SUFFIXES, number, number_list, output_file
 from crawler_bringup.errors import UsageError
 from crawler_bringup.plots import plot_sweep
 from crawler_model import geometry, statics
 from crawler_model.config import RobotParams
 from crawler_model.sweep import Sweep, sweep
 
-EXIT_OK, EXIT_INFEASIBLE, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_INFEASIBLE, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 SWEEP_MUS = (0.4, 0.55, 0.7, 0.9)
+MIN_STEP_MM = 0.1  # --sweep: diameter step
+MAX_MUS = 20  # --sweep: values of --mus
+MAX_SWEEP_CASES = 2000  # --sweep: diameters × μ (each an LP solve, 2–7 ms here)
+_mu = number(0.0, 2.0, lo_open=True)
 
 
 def _usage(message: str) -> UsageError:
@@ -49,31 +57,35 @@ class Subcommand:
 # ---------------------------------------------------------------------------------- stiffness
 
 
-def _float_list(text: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"not a comma-separated list of numbers: {text!r}"
-        ) from None
-
-
 def _four_floats(text: str) -> tuple[float, ...]:
-    values = _float_list(text)
+    values = number_list(number(-10.0, 10.0, "Nm"), 4)(text)
     if len(values) != 4:
         raise argparse.ArgumentTypeError(f"need 4 comma-separated numbers, got {text!r}")
     return values
 
 
 def _add_stiffness_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--diameter", type=float, help="pipe diameter D, m (default: robot.yaml)")
-    parser.add_argument("--mu", type=float, help="friction coefficient (needed for one design)")
-    parser.add_argument("--incline-deg", type=float, default=90.0, help="90 vertical, 0 level")
-    parser.add_argument("--roll-deg", type=float, default=0.0, help="robot roll about the axis")
+    parser.add_argument(
+        "--diameter",
+        type=number(0.0, 1.0, "m", lo_open=True),
+        help="pipe diameter D, m, within the robot's range (default: robot.yaml)",
+    )
+    parser.add_argument("--mu", type=_mu, help="friction coefficient (needed for one design)")
+    parser.add_argument(
+        "--incline-deg", type=number(-90.0, 90.0, "deg"), default=90.0, help="90 vertical, 0 level"
+    )
+    parser.add_argument(
+        "--roll-deg",
+        type=number(-180.0, 180.0, "deg"),
+        default=0.0,
+        help="robot roll about the axis",
+    )
     parser.add_argument(
         "--model", choices=statics.MODELS, default="freebody", help="equilibrium equations"
     )
-    parser.add_argument("--margin", type=float, default=1.0, help="torque safety factor >= 1")
+    parser.add_argument(
+        "--margin", type=number(1.0, 10.0), default=1.0, help="torque safety factor >= 1"
+    )
     parser.add_argument(
         "--any-sign", action="store_true", help="let the LP choose either torque sign"
     )
@@ -84,11 +96,17 @@ def _add_stiffness_arguments(parser: argparse.ArgumentParser) -> None:
         help="skip the LP: stiffness of these joint torques (Nm) and the least μ they hold at",
     )
     parser.add_argument("--sweep", action="store_true", help="torques/stiffness vs D for --mus")
-    parser.add_argument("--mus", type=_float_list, default=SWEEP_MUS, help="μ list of --sweep")
     parser.add_argument(
-        "--step-mm", type=float, help="--sweep step (default 1 with --plot, else 5)"
+        "--mus", type=number_list(_mu, MAX_MUS), default=SWEEP_MUS, help="μ list of --sweep"
     )
-    parser.add_argument("--plot", type=Path, metavar="PNG", help="--sweep chart file")
+    parser.add_argument(
+        "--step-mm",
+        type=number(MIN_STEP_MM, 100.0, "mm"),
+        help="--sweep step (default 1 with --plot, else 5)",
+    )
+    parser.add_argument(
+        "--plot", type=output_file(PLOT_SUFFIXES), metavar="PNG", help="--sweep chart file"
+    )
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.add_argument("--config", type=Path, help="robot.yaml (default: installed/source one)")
 
@@ -174,6 +192,13 @@ def _solution_text(params: RobotParams, r: statics.StaticsResult, args: argparse
 def _given_torques(args: argparse.Namespace, params: RobotParams, diameter: float) -> int:
     statics.check_margin(args.margin)
     torques = tuple(args.margin * t for t in args.torques)
+    limit = params.joint_torque_limit_nm
+    over = [f"J{j + 1} {t:g}" for j, t in enumerate(torques) if abs(t) > limit]
+    if over:
+        raise _usage(
+            f"--torques × --margin: {', '.join(over)} Nm beyond the joint torque limit "
+            f"±{limit:g} Nm (robot.yaml springs.joint_torque_limit_nm)"
+        )
     k = geometry.stiffness_from_torques(params, diameter, torques)
     holds_at = statics.holding_mu(
         params, diameter, torques, args.model, args.incline_deg, args.roll_deg
@@ -213,9 +238,13 @@ def _given_torques(args: argparse.Namespace, params: RobotParams, diameter: floa
 
 def _sweep(args: argparse.Namespace, params: RobotParams) -> int:
     step = args.step_mm if args.step_mm is not None else (1.0 if args.plot else 5.0)
-    if not step > 0:
-        raise ValueError(f"step_mm = {step:g}: must be > 0")
     lo, hi = params.pipe_diameter_range_m
+    cases = (math.floor((hi - lo) / (step * 1e-3) + 1e-6) + 1) * len(args.mus)
+    if cases > MAX_SWEEP_CASES:
+        raise _usage(
+            f"--sweep: {cases} cases (diameters every {step:g} mm × {len(args.mus)} μ), at "
+            f"most {MAX_SWEEP_CASES}: raise --step-mm or give fewer --mus"
+        )
     diameters = np.arange(lo, hi + 1e-9, step * 1e-3)
     sw = sweep(
         params,
@@ -279,6 +308,18 @@ SUBCOMMANDS: list[Subcommand] = [
         run_command.add_arguments,
         run_command.handler,
     ),
+    Subcommand(
+        "bag",
+        "telemetry bags: recover one whose writer died (omnicrawler run --log, then a crash)",
+        bag.add_arguments,
+        bag.handler,
+    ),
+    Subcommand(
+        "envelope",
+        "design study: holds / slips / falls over pipe diameter, μ, incline and roll",
+        envelope_command.add_arguments,
+        envelope_command.handler,
+    ),
 ]
 
 
@@ -294,7 +335,8 @@ def build_parser(subcommands: Sequence[Subcommand] | None = None) -> argparse.Ar
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``omnicrawler``; returns the exit code (0 ok, 1 infeasible, 2 bad input)."""
+    """Run ``omnicrawler``; returns the exit code (0 ok, 1 infeasible, 2 bad input, 130
+    Ctrl-C)."""
     try:
         args = build_parser().parse_args(argv)
         return args.handler(args)
@@ -303,6 +345,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except SystemExit as exc:  # --help
         return int(exc.code or 0)
+    except KeyboardInterrupt:
+        print("omnicrawler: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -1,7 +1,9 @@
 """Telemetry log: a rosbag2 bag in MCAP storage, written with `rosbags`.
 
 ``ros2 bag info``, Foxglove and rosbags read it. Messages are recorded as the CDR bytes that
-arrived over DDS (raw subscriptions), so recording costs no (de)serialisation.
+arrived over DDS (raw subscriptions), so recording costs no (de)serialisation. The bag is a
+:class:`crawler_bringup.bag.BagWriter` checkpointed every `CHECKPOINT_S` of wall time: a
+process that is killed leaves a readable bag missing at most that last stretch.
 """
 
 from __future__ import annotations
@@ -11,11 +13,15 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile
-from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from crawler_bringup.bag import BagWriter
 from crawler_msgs_py.topics import TOPICS
+
+#: Wall time between checkpoints of the bag (about what a killed process loses), s.
+CHECKPOINT_S = 0.25
 
 
 def ros_type_name(msg_type: type) -> str:
@@ -34,12 +40,13 @@ class TelemetryLog:
         if self.path.exists():
             raise FileExistsError(f"{self.path} exists; a bag is never overwritten")
         self._typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer = BagWriter(self.path)
         self._writer.open()
         self._connections = {
             topic: self._writer.add_connection(topic, type_name, typestore=self._typestore)
             for topic, type_name in topics.items()
         }
+        self._writer.checkpoint()  # metadata.yaml names every topic from the start
         self.counts: Counter[str] = Counter()
         self._open = True
 
@@ -49,8 +56,13 @@ class TelemetryLog:
             self._writer.write(self._connections[topic], stamp_ns, cdr)
             self.counts[topic] += 1
 
+    def checkpoint(self) -> None:
+        """Write what has been recorded so far to the bag file and metadata.yaml."""
+        if self._open:
+            self._writer.checkpoint()
+
     def close(self) -> None:
-        """Flush and close the bag (writes metadata.yaml)."""
+        """Flush and close the bag (writes the index and metadata.yaml)."""
         if self._open:
             self._open = False
             self._writer.close()
@@ -66,7 +78,7 @@ def record_topics(node: Any, path: str | Path, topic_names: Iterable[str]) -> Te
     """Subscribe ``node`` to contract topics (raw CDR) and log them with the node's clock.
 
     Uses each topic's contract QoS with a deeper history so that nothing is dropped between
-    executor turns.
+    executor turns; checkpoints the bag every `CHECKPOINT_S` of wall time (a steady timer).
     """
     specs = [TOPICS[name] for name in topic_names]
     log = TelemetryLog(path, {s.name: ros_type_name(s.msg_type) for s in specs})
@@ -81,4 +93,5 @@ def record_topics(node: Any, path: str | Path, topic_names: Iterable[str]) -> Te
             log.write(topic, node.get_clock().now().nanoseconds, cdr)
 
         node.create_subscription(spec.msg_type, spec.name, _on_msg, profile, raw=True)
+    node.create_timer(CHECKPOINT_S, log.checkpoint, clock=Clock(clock_type=ClockType.STEADY_TIME))
     return log
