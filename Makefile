@@ -12,7 +12,7 @@ export ROS_DOMAIN_ID ?= $(shell echo $$(( $$$$ % 100 + 1 )))
 export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint venv clean
+.PHONY: demo test lint bench venv clean
 
 venv: $(STAMP)
 
@@ -41,6 +41,11 @@ demo: $(STAMP)
 	@echo "== SEAs at J2/J3, torque control clamping online for design mu 0.55"
 	$(DEMO_RUN) --scenario vertical_glossy --sea on --design-mu 0.55 --duration 5.7 \
 	  --plot out/sea_mu055.png --log out/bag_sea_mu055
+
+# Every benchmark in bench/ (long: the envelope alone takes most of it), one table at the end;
+# each one's JSON in out/bench/. `make bench BENCH_ARGS="--skip envelope"` leaves one out.
+bench: $(STAMP)
+	$(BIN)/python bench/all.py --out out/bench $(BENCH_ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src test bench launch docs

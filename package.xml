@@ -13,6 +13,8 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
@@ -22,7 +24,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-pydantic</exec_depend>
   <exec_depend>python3-can</exec_depend>
-  <!-- cantools and rosbags have no apt packages: see README (pip). Optional, for simulation
+  <!-- cantools (with its crccheck, also used for the CAN frames' CRC) and rosbags have no apt
+       packages: see README (pip). Optional, for simulation
        and figures only (a robot's install runs without them): pybullet (pip extra [sim]) and
        matplotlib (python3-matplotlib, pip extra [plots]). -->
 

@@ -49,13 +49,16 @@ def _nodes(context):
         )
 
     clock = {"use_sim_time": sim}  # the sim bridge is the clock itself
+    # the bridge holds the robot until every controller has commanded
+    arm = ["module_commands"] + (["sea_commands"] if sea == "on" else [])
     nodes = [
-        node("bridge", "bridge.yaml", backend=backend, scenario=scenario, sea=sea)
+        node("bridge", "bridge.yaml", backend=backend, scenario=scenario, sea=sea, arm_streams=arm)
         if sim
         else node("bridge", "bridge.yaml", "bridge_can.yaml", backend=backend),
         node("teleop", "teleop.yaml", f"{pad}.yaml", **clock),
         node("module_sync", "module_sync.yaml", **clock),
         node("roll_alignment", "roll_alignment.yaml", **clock),
+        node("odometry", "odometry.yaml", **clock),
     ]
     if sea == "on":
         nodes.append(node("sea_torque_controller", "sea_torque_controller.yaml", **clock))

@@ -129,7 +129,8 @@ def test_seas_clamping_online_for_055_hold_and_climb_half_a_metre_and_the_bag_re
     assert counts[Topics.JOINT_STATES] == cycles + 1  # the start state and one per cycle
     assert counts[Topics.MODULE_COMMANDS] == counts[Topics.SEA_COMMANDS] == cycles + 1
     # the online setpoints: one per re-solve (20 Hz) and the first with the first joint state
-    assert counts[Topics.SEA_SETPOINTS] >= 5.7 * 20 and counts[Topics.E_STOP] == 1
+    assert counts[Topics.SEA_SETPOINTS] >= 5.7 * 20
+    assert counts.get(Topics.E_STOP, 0) == 0  # teleop asks for nothing at start (issue 10)
     typestore = get_typestore(Stores.ROS2_JAZZY)
     read: dict[str, int] = {}
     setpoint = None

@@ -28,6 +28,7 @@ from crawler_msgs_py.messages import (
     diagnostic_array,
     s_to_stamp,
 )
+from crawler_msgs_py.odometry import OdometryState
 from crawler_msgs_py.topics import TOPICS
 
 pytestmark = [pytest.mark.ros, pytest.mark.multiprocess]
@@ -49,12 +50,23 @@ SAMPLES = {
     Topics.ROLL_TARGET: Float64(data=1.5708),
     Topics.ROLL_COMMAND: Float64(data=-0.2),
     Topics.E_STOP: Bool(data=True),
+    Topics.E_STOP_STATE: Bool(data=True),
     Topics.JOY: Joy(axes=[0.0, 0.5], buttons=[1, 0, 0]),
     Topics.ROBOT_DESCRIPTION: String(data="<robot name='omnicrawler'/>"),
     Topics.GROUND_TRUTH_POSE: GroundTruthPose(
         2.0, np.array([0, 0, 0.2]), np.array([0, 0, 0, 1.0])
     ).to_msg(),
     Topics.GROUND_TRUTH_CONTACTS: ContactTruth(0.2, np.ones(3), np.zeros(3), np.zeros(3)).to_msg(),
+    Topics.ODOM: OdometryState(
+        2.0,
+        np.array([0.01, 0.0, 0.3]),
+        np.array([0.0, -0.7071, 0.0, 0.7071]),
+        np.array([0.1, 0.0, 0.0]),
+        np.zeros(3),
+        np.eye(6) * 1e-4,
+        np.eye(6) * 2.5e-5,
+    ).to_msg(),
+    Topics.ODOM_DISTANCE: Float64(data=0.3),
 }
 
 

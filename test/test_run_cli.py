@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from commands import executable
 from crawler_bringup.cli import main
@@ -138,8 +139,8 @@ def test_warnings_and_errors_from_diagnostics_become_faults_once():
     ("argv", "needle"),
     [
         (["--scenario", "no_such_pipe"], "valid: bend_90, diameter_step"),
-        (["--duration", "-1"], "--duration: must be a finite number >= 0"),
-        (["--speed", "nan"], "--speed: must be finite"),
+        (["--duration", "-1"], "--duration: must be in [0, 86400] s"),
+        (["--speed", "nan"], "--speed: must be in [-0.3, 0.3] m/s"),
         (["--backend", "gazebo"], "choose from 'sim', 'can', 'can-emulated'"),
         (["--scenario", "missing/file.yaml"], "unknown scenario"),
         (["--sea", "maybe"], "choose from 'on', 'off'"),
@@ -194,6 +195,23 @@ def test_run_json_climbs_and_writes_the_plot(tmp_path):
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def _wait_until_stepping(bag: Path, child, states: int = 300, timeout_s: float = 90.0) -> None:
+    """Until the run's bag (its metadata.yaml, kept current while it runs) holds ``states``
+    joint states."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and child.poll() is None:
+        try:
+            info = yaml.safe_load((bag / "metadata.yaml").read_text())
+            topics = info["rosbag2_bagfile_information"]["topics_with_message_count"]
+        except (OSError, TypeError, KeyError):
+            topics = []
+        count = {t["topic_metadata"]["name"]: t["message_count"] for t in topics}
+        if count.get("joint_states", 0) >= states:
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"the run did not step within {timeout_s} s")
+
+
 @pytest.mark.ros
 @pytest.mark.multiprocess
 def test_run_sigint_ends_early_with_a_summary_and_exit_130_and_a_closed_bag(tmp_path):
@@ -202,7 +220,7 @@ def test_run_sigint_ends_early_with_a_summary_and_exit_130_and_a_closed_bag(tmp_
     bag = tmp_path / "bag"
     child = _run(["--duration", "60", "--json", "--log", str(bag)])
     try:
-        time.sleep(5.0)
+        _wait_until_stepping(bag, child)
         child.send_signal(signal.SIGINT)
         out, err = child.communicate(timeout=30)
     finally:
@@ -219,6 +237,29 @@ def test_run_sigint_ends_early_with_a_summary_and_exit_130_and_a_closed_bag(tmp_
         assert sum(1 for _ in reader.messages()) == sum(counts.values())
     assert counts == report["log_messages"]
     assert counts["joint_states"] >= round(report["sim_time_s"] * 1000)
+
+
+@pytest.mark.ros
+@pytest.mark.multiprocess
+def test_a_second_sigint_aborts_with_exit_130_and_no_traceback(tmp_path):
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / "bag"
+    child = _run(["--duration", "60", "--json", "--log", str(bag)])
+    try:
+        _wait_until_stepping(bag, child)
+        child.send_signal(signal.SIGINT)
+        time.sleep(0.02)
+        child.send_signal(signal.SIGINT)
+        _out, err = child.communicate(timeout=30)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.communicate()
+    assert child.returncode == 130, err.decode()
+    assert b"Traceback" not in err
+    with Reader(bag) as reader:  # closed, or as of its last checkpoint
+        assert sum(1 for c, _t, _d in reader.messages() if c.topic == "joint_states") >= 300
 
 
 @pytest.mark.ros

@@ -1,12 +1,15 @@
 """The one-process composition of a run (:class:`Bringup`): the bridge over the chosen
 backend and the control stack on one executor, each node from its YAML under ``config/`` with
 the plan's overrides, plus the operator (a fixed crawl command or a joy script), the recorder
-and optionally the telemetry bag."""
+and optionally the telemetry bag. One run, one robot: a run refuses to start, or stops, when
+anything else on its ROS domain publishes on its state or command topics
+(:data:`GUARDED_TOPICS`)."""
 
 from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
@@ -24,6 +27,7 @@ from crawler_bringup.plan import RunOptions, RunPlan
 from crawler_bringup.run_nodes import JoyReplayer, RunCommander, RunRecorder
 from crawler_bringup.telemetry import record_topics
 from crawler_control.module_sync_node import ModuleSyncNode
+from crawler_control.odometry_node import OdometryNode
 from crawler_control.roll_alignment import Phase
 from crawler_control.roll_alignment_node import RollAlignmentNode
 from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
@@ -41,13 +45,50 @@ LOG_TOPICS: tuple[str, ...] = (
     Topics.SEA_COMMANDS,
     Topics.SEA_SETPOINTS,
     Topics.E_STOP,
+    Topics.E_STOP_STATE,
     Topics.DIAGNOSTICS,
     Topics.JOY,
     Topics.ROLL_TARGET,
     Topics.ROLL_COMMAND,
     Topics.GROUND_TRUTH_POSE,
     Topics.GROUND_TRUTH_CONTACTS,
+    Topics.ODOM,
+    Topics.ODOM_DISTANCE,
 )
+#: Wall time the bridge waits for the controllers' answers before stepping anyway, s.
+LOCKSTEP_TIMEOUT_S = 5.0
+#: The run's state and command topics: a publisher on one of them outside this run (another
+#: robot, another run) would mix into what the controllers see or the robot does. Not among
+#: them: ``e_stop`` (anyone may latch it) and ``/diagnostics``.
+GUARDED_TOPICS: tuple[str, ...] = (
+    Topics.CLOCK,
+    Topics.ROBOT_DESCRIPTION,
+    Topics.JOINT_STATES,
+    Topics.IMU,
+    Topics.GROUND_TRUTH_POSE,
+    Topics.GROUND_TRUTH_CONTACTS,
+    Topics.JOY,
+    Topics.BODY_COMMAND,
+    Topics.MODULE_COMMANDS,
+    Topics.SEA_COMMANDS,
+    Topics.SEA_SETPOINTS,
+    Topics.ROLL_TARGET,
+    Topics.ROLL_COMMAND,
+    Topics.E_STOP_STATE,
+    Topics.ODOM,
+    Topics.ODOM_DISTANCE,
+)
+#: How long a run listens for others on its domain before it creates its own publishers, s
+#: (wall; DDS discovery on the loopback takes 30–150 ms here, now and then seconds).
+DISCOVERY_S = 0.3
+#: How long a run that found another one keeps its publishers before it leaves, so that the
+#: other one finds it too, s (wall).
+LINGER_S = 2.0
+
+
+class DomainConflictError(RuntimeError):
+    """Something outside the run publishes on its guarded topics; the text says what and
+    where (one line)."""
 
 
 def make_executor(context: Any) -> tuple[Any, str]:
@@ -62,25 +103,37 @@ def make_executor(context: Any) -> tuple[Any, str]:
 
 
 class Bringup:
-    """The nodes of one run on one executor. Close with :meth:`close` (idempotent).
+    """The nodes of one run on one executor, on ROS domain ``domain_id`` (None: the
+    environment's). Close with :meth:`close` (idempotent).
 
-    Raises ValueError (bad parameters, a joy script the pad cannot play), and whatever the
-    backend raises when it starts.
+    Raises ValueError (bad parameters, a joy script the pad cannot play), DomainConflictError
+    (something else publishes on the guarded topics: checked for `DISCOVERY_S` before the run
+    creates its own publishers, and after each node), and whatever the backend raises when it
+    starts.
     """
 
-    def __init__(self, opts: RunOptions, plan: RunPlan) -> None:
+    def __init__(self, opts: RunOptions, plan: RunPlan, domain_id: int | None = None) -> None:
         self.opts, self.plan = opts, plan
         self.context = rclpy.Context()
         # No rclpy signal handlers: `execute` handles SIGINT itself (rclpy's handler does not
         # stop a spin on a non-default context).
-        rclpy.init(args=[], context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(
+            args=[],
+            context=self.context,
+            domain_id=domain_id,
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
+        self.domain_id = self.context.get_domain_id()
         self.nodes: list[Any] = []
         self.log: Any = None
         self.stepping_wall_s = 0.0
+        self._seen: list[str] = []  # guarded topics seen with a foreign publisher
         ctx = self.context
         sim_time = [Parameter("use_sim_time", value=True)] if plan.sim_time else []
         try:
             self.executor, self.executor_name = make_executor(ctx)
+            self.guard = self.add(rclpy.create_node("run_guard", context=ctx))
+            self._refuse_if_not_alone()
             lockstep = [Topics.MODULE_COMMANDS] + (
                 [Topics.SEA_COMMANDS] if opts.sea == "on" else []
             )
@@ -92,6 +145,12 @@ class Bringup:
                 "mode": opts.mode,
                 "real_time_factor": opts.rtf,
                 "lockstep_topics": lockstep,
+                # One process: a controller cannot die without the run; a late answer is only
+                # a loaded machine, and stepping without it would make the run depend on load.
+                "lockstep_timeout_s": LOCKSTEP_TIMEOUT_S,
+                "arm_streams": lockstep,  # the robot holds until each controller has commanded
+                # (discovered before the run starts: no states published again while waiting)
+                "wait_for_controllers": False,
                 "publish_rate_hz": opts.rate_hz,
                 "physics_hz": opts.physics_hz,
                 "mu": opts.mu,
@@ -120,6 +179,7 @@ class Bringup:
             self.roll_alignment = controller(
                 RollAlignmentNode, "roll_alignment", "roll_alignment.yaml"
             )
+            self.odometry = controller(OdometryNode, "odometry", "odometry.yaml")
             self.sea = None
             if opts.sea == "on":
                 self.sea = controller(
@@ -160,11 +220,48 @@ class Bringup:
         """Put ``node`` on the run's executor (closed with the run)."""
         self.nodes.append(node)
         self.executor.add_node(node)
+        self._look_around()
         return node
+
+    def _refuse_if_not_alone(self) -> None:
+        """Listen for `DISCOVERY_S` before the run has publishers of its own; raise
+        DomainConflictError at the first foreign publisher (the other run is not disturbed)."""
+        deadline = time.monotonic() + DISCOVERY_S
+        while not self._look_around() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if self._seen:
+            raise self._conflict()
+
+    def foreign_publishers(self) -> list[str]:
+        """The guarded topics with more publishers on the domain than this run's nodes own."""
+        guard = self.guard
+        ours = Counter(p.topic_name for node in self.nodes for p in node.publishers)
+        names = ((topic, guard.resolve_topic_name(topic)) for topic in GUARDED_TOPICS)
+        return [t for t, name in names if guard.count_publishers(name) > ours[name]]
+
+    def _look_around(self) -> list[str]:
+        """Add what `foreign_publishers` finds now to what was seen; returns what was seen."""
+        if getattr(self, "guard", None) is not None:
+            self._seen = list(dict.fromkeys([*self._seen, *self.foreign_publishers()]))
+        return self._seen
+
+    def _conflict(self) -> DomainConflictError:
+        return DomainConflictError(
+            f"another robot or run publishes on ROS_DOMAIN_ID {self.domain_id} "
+            f"({', '.join(self._seen)}): one run per domain — leave ROS_DOMAIN_ID unset and "
+            "each run picks a free one"
+        )
+
+    def check_alone(self) -> None:
+        """Raise DomainConflictError if anything else publishes, or published since the run
+        began, on the guarded topics — after `LINGER_S`, so that the other run sees this one."""
+        if self._look_around():
+            time.sleep(LINGER_S)
+            raise self._conflict()
 
     def _ready(self) -> bool:
         b = self.bridge
-        states = 2 + (self.sea is not None) + (self.log is not None)
+        states = 3 + (self.sea is not None) + (self.log is not None)
         states += self.replayer is not None or self.commander.speed_mps is not None
         clocks = sum(1 for n in self.nodes if n is not b and n.get_parameter("use_sim_time").value)
         return (
@@ -181,11 +278,13 @@ class Bringup:
         """Spin until the nodes see each other, then until the inputs of the start have arrived
         (the crawl command at module_sync, the SEA schedule at the recorder — online setpoints
         come with the first joint state —, the roll target at roll_alignment), so that every run
-        starts alike. False on timeout."""
+        starts alike. False on timeout. Raises DomainConflictError (`check_alone`) if something
+        else published on the guarded topics meanwhile."""
 
         deadline = time.monotonic() + timeout_s
         while not self._ready():
             if time.monotonic() > deadline:
+                self.check_alone()
                 return False
             self.executor.spin_once(timeout_sec=0.02)
         speed = self.commander.speed_mps if self.commander.publish_command() else None
@@ -203,8 +302,10 @@ class Bringup:
         ]
         while not all(check() for check in checks):
             if time.monotonic() > deadline:
+                self.check_alone()
                 return False
             self.executor.spin_once(timeout_sec=0.02)
+        self.check_alone()
         return True
 
     def run(
@@ -214,7 +315,9 @@ class Bringup:
         should_stop: Callable[[], bool] = lambda: False,
     ) -> bool:
         """Step ``duration_s`` of backend time; ``progress`` gets the elapsed backend time about
-        every 0.1 s of wall time. Returns False if ``should_stop`` ended it early."""
+        every 0.1 s of wall time. Returns False if ``should_stop`` ended it early. Raises
+        DomainConflictError (after stopping) when something else starts publishing on the
+        guarded topics (`check_alone`: every 0.1 s of wall time and at the end)."""
 
         bridge = self.bridge
         start = bridge.now_s()
@@ -228,7 +331,8 @@ class Bringup:
         def _watch() -> None:
             elapsed = bridge.now_s() - start
             progress(elapsed)
-            if should_stop() or elapsed >= duration_s - 1e-9:  # (also: nothing to step)
+            if self._look_around() or should_stop() or elapsed >= duration_s - 1e-9:
+                # (elapsed ≥ duration also when there is nothing to step)
                 _finish()
 
         timer = bridge.create_timer(0.1, _watch, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -247,6 +351,7 @@ class Bringup:
         finally:
             bridge.on_end = None
             timer.destroy()
+        self.check_alone()
         return bridge.now_s() >= bridge.end_time_s - 1e-9
 
     def _drain(self, quiet_s: float = 0.05) -> None:

@@ -1,18 +1,23 @@
 """``omnicrawler run``: the bringup — a scenario in one process, the bridge and the control stack
 on one executor (:mod:`crawler_bringup.compose`), planned from the scenario and
 ``config/run.yaml`` (:mod:`crawler_bringup.plan`), summarised from the contract topics
-(:mod:`crawler_bringup.monitor`).
+(:mod:`crawler_bringup.monitor`); its arguments: :mod:`crawler_bringup.run_args`.
 
 Exit codes: 0 the run completed (whatever the robot did: see ``fell`` and ``faults``), 1 the
-backend failed to start (one line), 2 bad arguments (one line on stderr naming the valid
-choices), 130 interrupted by SIGINT (the summary of the part that ran is still printed).
+backend failed to start, the design case is infeasible, or another robot or run publishes on
+the run's ROS domain (one line), 2 bad arguments (one line on stderr naming the valid choices
+or range), 130 interrupted by SIGINT (the summary of the part that ran is still printed; a
+second SIGINT ends the process at once).
+
+The run's ROS domain: ``ROS_DOMAIN_ID`` if set, else a free one picked for the run
+(:mod:`crawler_bringup.domain`), reported as ``ros_domain_id``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
+import os
 import signal
 import sys
 import threading
@@ -22,181 +27,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from crawler_bringup.compose import Bringup
+from crawler_bringup.compose import Bringup, DomainConflictError
+from crawler_bringup.domain import DomainError, run_domain
 from crawler_bringup.errors import UsageError
-from crawler_bringup.joy_script import JoyScriptError, load_joy_script
 from crawler_bringup.monitor import ClimbMonitor, TorqueTracking, verdict
-from crawler_bringup.plan import SEA_MODES, InfeasibleError, RunOptions, plan_run
+from crawler_bringup.plan import InfeasibleError, RunOptions, plan_run
 from crawler_bringup.plots import plot_climb
 from crawler_bringup.progress import ProgressBar
-from crawler_model.scenario import ScenarioError, load_scenario
-from crawler_msgs_py.backend import BACKENDS
+from crawler_bringup.run_args import add_arguments as add_arguments  # the registry's entry
+from crawler_bringup.run_args import check_backend_options, options_from_args
 from crawler_sim_bridge.stdio import stdout_to_stderr
 
 EXIT_OK, EXIT_BACKEND, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 EXIT_INFEASIBLE = 1  # the design case cannot be held: refused before starting
-
-
-def _scenario(text: str) -> str:
-    """A scenario name or YAML path, validated by loading it (the sim's scenario format)."""
-
-    try:
-        scenario = load_scenario(text)
-    except ScenarioError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return str(scenario.source) if scenario.source and Path(text).is_file() else text
-
-
-def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(value) and value >= 0.0):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
-    return value
-
-
-def _positive(text: str) -> float:
-    value = _non_negative(text)
-    if value == 0.0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return value
-
-
-def _finite(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
-
-
-def _rtf(text: str) -> float:
-    return 0.0 if text == "max" else _non_negative(text)
-
-
-def _joy_script(text: str) -> Any:
-
-    try:
-        return load_joy_script(text)
-    except JoyScriptError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def _new_path(text: str) -> Path:
-    path = Path(text)
-    if path.exists():
-        raise argparse.ArgumentTypeError(f"{text} exists; a bag is never overwritten")
-    return path
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Arguments of ``omnicrawler run`` (errors go through ``parser.error``: one line, exit 2)."""
-    parser.add_argument(
-        "--scenario",
-        type=_scenario,
-        default="vertical_acrylic",
-        help="a name from config/scenarios/ or a path to a scenario YAML (%(default)s)",
-    )
-    parser.add_argument(
-        "--speed",
-        type=_finite,
-        default=0.1,
-        help="crawl speed sent on cmd_body, m/s (+ = toward module 1; %(default)s)",
-    )
-    parser.add_argument(
-        "--duration", type=_non_negative, default=10.0, help="sim time, s (%(default)s)"
-    )
-    parser.add_argument(
-        "--settle",
-        type=_non_negative,
-        default=0.0,
-        metavar="S",
-        help="hold this long (sim time) before crawling at --speed, s (%(default)s)",
-    )
-    parser.add_argument("--backend", choices=BACKENDS, default="sim", help="(%(default)s)")
-    parser.add_argument(
-        "--sea",
-        choices=SEA_MODES,
-        default="on",
-        help="on: SEA torque control at J2/J3, scheduled for the pipe; off: passive springs "
-        "instead (the paper's spring-only robot; simulated backends only) (%(default)s)",
-    )
-    parser.add_argument(
-        "--joy-script",
-        type=_joy_script,
-        metavar="FILE",
-        help="replay this joy script through teleop instead of crawling at --speed",
-    )
-    parser.add_argument(
-        "--roll-target-deg",
-        type=_finite,
-        metavar="DEG",
-        help="align the roll about the pipe axis to this angle (roll_alignment), deg",
-    )
-    parser.add_argument(
-        "--mode",
-        choices=("lockstep", "free_run"),
-        default="lockstep",
-        help="lockstep (deterministic, default) or free-running at --rtf",
-    )
-    parser.add_argument(
-        "--rtf", type=_rtf, default=0.0, help="real-time factor, 'max' or 0 = as fast as possible"
-    )
-    parser.add_argument(
-        "--rate", type=_non_negative, help="state publish / control rate, Hz (bridge default)"
-    )
-    parser.add_argument("--physics-hz", type=_non_negative, help="physics rate, Hz (sim)")
-    parser.add_argument(
-        "--mu", type=_non_negative, help="override the pipe's true friction (sim; not the SEAs')"
-    )
-    parser.add_argument(
-        "--design-mu",
-        type=_positive,
-        metavar="MU",
-        help="friction the SEA clamping is sized for (default: config/run.yaml sea_online)",
-    )
-    parser.add_argument("--gui", action="store_true", help="open the pybullet GUI (sim)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    parser.add_argument("--plot", type=Path, metavar="PNG", help="write the climb plot here")
-    parser.add_argument(
-        "--log",
-        type=_new_path,
-        metavar="DIR",
-        help="record the contract topics to a rosbag2 bag (MCAP) in this new directory",
-    )
-    parser.add_argument(
-        "--can-log",
-        type=Path,
-        metavar="FILE",
-        help="log every CAN frame (.asc or .blf; can and can-emulated backends)",
-    )
-
-
-def options_from_args(args: argparse.Namespace) -> RunOptions:
-    """The options of a parsed ``omnicrawler run`` command line."""
-    return RunOptions(
-        args.scenario,
-        args.speed,
-        args.duration,
-        args.backend,
-        args.mode,
-        args.rtf,
-        args.rate,
-        args.physics_hz,
-        args.mu,
-        args.gui,
-        args.sea,
-        args.joy_script,
-        args.roll_target_deg,
-        args.log,
-        args.can_log,
-        args.settle,
-        args.design_mu,
-    )
+EXIT_CONFLICT = 1  # another robot or run on the ROS domain: refused, or stopped
 
 
 class BackendStartError(RuntimeError):
@@ -216,36 +60,49 @@ class RunResult:
     tracking: TorqueTracking = field(default_factory=TorqueTracking)
 
 
-def execute(opts: RunOptions, progress: Callable[[float], None] = lambda _t: None) -> RunResult:
-    """Run the scenario; ``progress`` gets the elapsed backend time about every 0.1 s wall.
+def execute(
+    opts: RunOptions,
+    progress: Callable[[float], None] = lambda _t: None,
+    domain_id: int | None = None,
+) -> RunResult:
+    """Run the scenario on ROS domain ``domain_id`` (None: the environment's); ``progress``
+    gets the elapsed backend time about every 0.1 s wall.
 
-    The first SIGINT ends the run early (the summary covers what ran), a second one raises
-    KeyboardInterrupt. Raises UsageError for bad parameters, BackendStartError when the
-    backend cannot start.
+    The first SIGINT ends the run early (the summary covers what ran), a second one ends the
+    process at once with exit code 130 (no summary; the bag holds what its last checkpoint
+    wrote; a real robot's boards fall to their watchdog and hold). Raises UsageError for bad
+    parameters, BackendStartError when the backend cannot start, DomainConflictError when
+    something else publishes on the run's topics (crawler_bringup.compose.GUARDED_TOPICS).
     """
     interrupted = threading.Event()
 
     def on_sigint(_signum: int, _frame: Any) -> None:
         if interrupted.is_set():
-            raise KeyboardInterrupt
+            # Not KeyboardInterrupt: raised inside an executor callback, pybind11 turns it into
+            # a RuntimeError with a traceback.
+            os.write(sys.stderr.fileno(), b"omnicrawler run: aborted (second Ctrl-C)\n")
+            os._exit(EXIT_INTERRUPTED)
         interrupted.set()
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     try:
-        return _execute(opts, progress, interrupted.is_set)
+        return _execute(opts, progress, interrupted.is_set, domain_id)
     finally:
         signal.signal(signal.SIGINT, previous)
 
 
 def _execute(
-    opts: RunOptions, progress: Callable[[float], None], should_stop: Callable[[], bool]
+    opts: RunOptions,
+    progress: Callable[[float], None],
+    should_stop: Callable[[], bool],
+    domain_id: int | None,
 ) -> RunResult:
 
     wall0 = time.monotonic()
     try:
         plan = plan_run(opts)
-        bringup = Bringup(opts, plan)
-    except (UsageError, InfeasibleError):
+        bringup = Bringup(opts, plan, domain_id)
+    except (UsageError, InfeasibleError, DomainConflictError):
         raise
     except ValueError as exc:  # parameters the nodes or the backend rejected, an infeasible plan
         raise _usage_error(str(exc)) from None
@@ -265,6 +122,7 @@ def _execute(
             **bringup.monitor.report(),
             "sea": opts.sea,
             "torque_rms_error_nm": bringup.tracking.rms_error_nm(),
+            **bringup.recorder.odometry.report(bringup.monitor.t_s, bringup.monitor.axial_m),
             "sea_setpoints_nm": None
             if plan.sea_setpoints_nm is None
             else [round(v, 6) for v in plan.sea_setpoints_nm],
@@ -273,6 +131,7 @@ def _execute(
             "mode": opts.mode,
             "publish_rate_hz": bridge.params["publish_rate_hz"],
             "executor": bringup.executor_name,
+            "ros_domain_id": bringup.domain_id,
             "wall_time_s": round(time.monotonic() - wall0, 3),
             "real_time_factor": round(sim_time / stepping, 3),
             "loop_rate_hz": round(bridge.cycles / stepping, 1),
@@ -319,6 +178,13 @@ def _human(report: dict[str, Any]) -> str:
         lines.append(f"  SEA setpoints J2/J3 {j2:.3f} / {j3:.3f} Nm, RMS tracking error {tracking}")
     if "roll_error_deg" in report:
         lines.append(f"  roll error at the end: {report['roll_error_deg']}°")
+    if report.get("odom_error_pct") is not None and report["odom_position_error_m"] is not None:
+        lines.append(
+            f"  odometry {report['odom_distance_m']:+.4f} m along the pipe, error "
+            f"{1000 * report['odom_error_m']:+.1f} mm ({report['odom_error_pct']:.2f} % of "
+            f"{report['odom_travelled_m']:.3f} m), position error "
+            f"{1000 * report['odom_position_error_m']:.1f} mm"
+        )
     lines.append("  faults: " + ("none" if not faults else "; ".join(faults)))
     if "log" in report:
         lines.append(f"  telemetry: {report['log']} ({sum(report['log_messages'].values())} msgs)")
@@ -326,15 +192,36 @@ def _human(report: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _plot(path: Path, result: RunResult) -> None:
+    report, monitor = result.report, result.monitor
+    commanded = report["speed_cmd_mps"]
+    plot_climb(
+        monitor.recorder,
+        path,
+        f"{report['scenario']}, SEAs {report['sea']}: "
+        + (f"{commanded:+.3f} m/s commanded" if commanded is not None else "joy script")
+        + f" ({report['backend']}, {report['mode']})",
+        commanded=None if commanded is None else (monitor.speed_mps, monitor.speed_from_s),
+        setpoints=result.tracking.setpoints,
+    )
+
+
 def handler(args: argparse.Namespace) -> int:
-    """``omnicrawler run``: returns 0 (ran), 1 (the backend failed to start, or the design case
-    is infeasible: one line "infeasible: ..."), 130 (interrupted); bad arguments raise
-    UsageError (exit 2)."""
+    """``omnicrawler run``: returns 0 (ran), 1 (the backend failed to start, the design case
+    is infeasible: one line "infeasible: ...", or another robot or run on the ROS domain),
+    130 (interrupted); bad arguments raise UsageError (exit 2)."""
+    check_backend_options(args)
     opts = options_from_args(args)
     progress = ProgressBar(opts.duration_s)
     try:
-        with stdout_to_stderr():
-            result = execute(opts, lambda t: progress.update(t, f"t = {t:.2f} s"))
+        with run_domain() as (domain_id, picked), stdout_to_stderr():
+            if picked:
+                print(f"omnicrawler run: on ROS_DOMAIN_ID {domain_id} (picked)", file=sys.stderr)
+            result = execute(
+                opts, lambda t: progress.update(t, f"t = {t:.2f} s"), domain_id=domain_id
+            )
+    except DomainError as exc:
+        raise _usage_error(str(exc)) from None
     except BackendStartError as exc:
         print(
             f"omnicrawler run: error: backend {opts.backend!r} did not start: {exc}",
@@ -344,26 +231,17 @@ def handler(args: argparse.Namespace) -> int:
     except InfeasibleError as exc:
         print(exc, file=sys.stderr)
         return EXIT_INFEASIBLE
+    except DomainConflictError as exc:
+        print(f"omnicrawler run: error: {exc}", file=sys.stderr)
+        return EXIT_CONFLICT
     finally:
         progress.finish()
     report = result.report
     if args.plot is not None:
-        monitor = result.monitor
-        plot_climb(
-            monitor.recorder,
-            args.plot,
-            f"{report['scenario']}, SEAs {report['sea']}: "
-            + (
-                f"{report['speed_cmd_mps']:+.3f} m/s commanded"
-                if report["speed_cmd_mps"] is not None
-                else "joy script"
-            )
-            + f" ({report['backend']}, {report['mode']})",
-            commanded=None
-            if report["speed_cmd_mps"] is None
-            else (monitor.speed_mps, monitor.speed_from_s),
-            setpoints=result.tracking.setpoints,
-        )
-        report["plot"] = str(args.plot)
+        try:
+            _plot(args.plot, result)
+            report["plot"] = str(args.plot)
+        except (OSError, ValueError) as exc:  # checked before the run; a disk can still fill
+            report["faults"].append(f"plot not written: {exc}")
     print(json.dumps(report) if args.json else _human(report))
     return EXIT_OK if result.completed else EXIT_INTERRUPTED

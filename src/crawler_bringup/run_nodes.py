@@ -9,7 +9,9 @@
   ``/diagnostics`` (from the second state on: until the first has been answered, the
   controllers rightly report that they are waiting for it) and feeds the pure
   :class:`crawler_bringup.monitor.ClimbMonitor` (which keeps the time series in its
-  :class:`crawler_bringup.recorder.Recorder`) and :class:`crawler_bringup.monitor.TorqueTracking`.
+  :class:`crawler_bringup.recorder.Recorder`) and :class:`crawler_bringup.monitor.TorqueTracking`;
+  ``odom``, ``odom/distance`` and ``ground_truth/pose`` feed its
+  :class:`crawler_bringup.odometry_check.OdometryCheck`.
 
 The first two are driven by ``joint_states`` (the bridge's cycle), not by timers, so that a
 lockstep run does the same thing at the same sim time on every run.
@@ -26,6 +28,7 @@ from std_msgs.msg import Float64
 
 from crawler_bringup.joy_script import JoyPlayer
 from crawler_bringup.monitor import ClimbMonitor, TorqueTracking
+from crawler_bringup.odometry_check import OdometryCheck
 from crawler_msgs_py.errors import MalformedMessageError
 from crawler_msgs_py.messages import (
     BodyCommand,
@@ -37,6 +40,7 @@ from crawler_msgs_py.messages import (
     stamp_to_s,
 )
 from crawler_msgs_py.names import SEA_JOINTS, Topics
+from crawler_msgs_py.odometry import OdometryState
 from crawler_msgs_py.topics import TOPICS
 
 
@@ -110,8 +114,8 @@ class JoyReplayer(Node):
 
 class RunRecorder(Node):
     """Feeds ``monitor`` and ``tracking`` from the contract topics (joint states for the record
-    every ``state_period_s`` of sim time, everything else every sample); keeps the newest IMU
-    orientation; counts what it could not parse."""
+    every ``state_period_s`` of sim time, everything else every sample) and its ``odometry``
+    check; keeps the newest IMU orientation; counts what it could not parse."""
 
     def __init__(
         self,
@@ -128,12 +132,16 @@ class RunRecorder(Node):
         self._sea_index: list[int] | None = None
         self._states = 0
         self.malformed = 0
+        self.odometry = OdometryCheck()
         _sub(self, Topics.GROUND_TRUTH_CONTACTS, self._on_contacts)
         _sub(self, Topics.JOINT_STATES, self._on_state)
         _sub(self, Topics.DIAGNOSTICS, self._on_diagnostics)
         _sub(self, Topics.SEA_SETPOINTS, self._on_setpoint)
         _sub(self, Topics.IMU, self._on_imu)
         _sub(self, Topics.BODY_COMMAND, self._on_command)
+        _sub(self, Topics.ODOM, self._on_odom)
+        _sub(self, Topics.ODOM_DISTANCE, lambda msg: self.odometry.add_distance(msg.data))
+        _sub(self, Topics.GROUND_TRUTH_POSE, self._on_pose)
 
     def _parse(self, parse: Any, msg: Any) -> Any:
         try:
@@ -189,6 +197,15 @@ class RunRecorder(Node):
         command = self._parse(BodyCommand.from_msg, msg)
         if command is not None:
             self.monitor.command(command.crawl_speed_mps)
+
+    def _on_odom(self, msg: Any) -> None:
+        odom = self._parse(OdometryState.from_msg, msg)
+        if odom is not None:
+            self.odometry.add_odom(odom.stamp_s, odom.position)
+
+    def _on_pose(self, msg: Any) -> None:
+        p = msg.pose.position
+        self.odometry.add_pose(stamp_to_s(msg.header.stamp), (p.x, p.y, p.z))
 
     def _on_imu(self, msg: Any) -> None:
         o = msg.orientation

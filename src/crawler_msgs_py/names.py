@@ -46,19 +46,31 @@ class Topics:
     #: Body roll rate from roll_alignment while engaged; module_sync lets it replace the roll of
     #: cmd_body while it is fresh (see docs/control.md, "Arbitration").
     ROLL_COMMAND = "roll_alignment/cmd_roll"
+    #: Requests to latch the e-stop (true; anyone may). false is no request: it never clears.
     E_STOP = "e_stop"
+    #: The bridge's e-stop latch (the one authority), latched: what every node follows.
+    E_STOP_STATE = "e_stop_state"
     JOY = "joy"
     ROBOT_DESCRIPTION = "robot_description"
     GROUND_TRUTH_POSE = "ground_truth/pose"
     GROUND_TRUTH_CONTACTS = "ground_truth/contacts"
+    #: base_link in odom (REP-105) from the drive encoders and the IMU (the odometry node).
+    ODOM = "odom"
+    #: The odometry's signed distance along the pipe since its start, m (+ toward module 1).
+    ODOM_DISTANCE = "odom/distance"
+    #: tf2_msgs/TFMessage: the odometry's odom → base_link, only where tf2_msgs is installed
+    #: (so not in crawler_msgs_py.topics.TOPICS).
+    TF = "/tf"
 
 
 class Services:
     """Service names."""
 
     ENABLE = "enable"  # std_srvs/SetBool: arm (True) / disarm (False) the actuators
-    E_STOP = "e_stop"  # std_srvs/Trigger: latch the e-stop
-    RESET_E_STOP = "reset_e_stop"  # std_srvs/Trigger: the only way to clear a latched e-stop
+    # The bridge's e-stop latch, diagnostic_msgs/AddDiagnostics: ``load_namespace`` names the
+    # caller (logged, on /diagnostics); the response carries success and a message.
+    E_STOP = "e_stop"  # latch the e-stop (anyone; the name may be empty)
+    RESET_E_STOP = "reset_e_stop"  # the only way to clear a latched e-stop (the name is required)
     ROLL_CANCEL = "roll_alignment/cancel"  # std_srvs/Trigger
     SNAPSHOT = "snapshot"  # std_srvs/Trigger: render the sim scene to PNG (message = path)
 
@@ -67,5 +79,6 @@ class Frames:
     """Frame ids (REP-103: x forward, y left, z up; SI units)."""
 
     WORLD = "world"  # fixed, z up, gravity along -z
+    ODOM = "odom"  # REP-105: world's axes, origin where base_link started; continuous, drifts
     BASE = "base_link"  # robot body: origin on module 2's axis, x along it toward module 1
     IMU = "imu_link"  # coincides with base_link

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Twist
+from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState, Joy
@@ -40,9 +41,12 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec(Topics.ROLL_TARGET, Float64, qos.LATCHED),
         TopicSpec(Topics.ROLL_COMMAND, Float64, qos.COMMAND),
         TopicSpec(Topics.E_STOP, Bool, qos.LATCHED),
+        TopicSpec(Topics.E_STOP_STATE, Bool, qos.LATCHED),
         TopicSpec(Topics.JOY, Joy, qos.SENSOR),
         TopicSpec(Topics.ROBOT_DESCRIPTION, String, qos.LATCHED),
         TopicSpec(Topics.GROUND_TRUTH_POSE, PoseStamped, qos.SENSOR),
         TopicSpec(Topics.GROUND_TRUTH_CONTACTS, Float64MultiArray, qos.SENSOR),
+        TopicSpec(Topics.ODOM, Odometry, qos.SENSOR),
+        TopicSpec(Topics.ODOM_DISTANCE, Float64, qos.SENSOR),
     )
 }
