@@ -118,7 +118,7 @@ def test_a_silent_board_goes_stale_is_sent_the_hold_and_holds_until_re_enabled(r
     assert m2_cmds and all(v["VelLeft"] == 0.0 for v in m2_cmds)  # the hold, sent anyway
     assert all(v["TorqueFfLeft"] == pytest.approx(0.1) for v in m2_cmds)
     m1_cmds = [v for t, v in rig.seen("M1", "DriveCmd", since=t_drop + 0.06)]
-    assert all(v["VelLeft"] == 2.0 for v in m1_cmds)  # the other boards carry on
+    assert m1_cmds and all(v["VelLeft"] == 0.0 for v in m1_cmds)  # one chain: all boards hold
     held = rig.backend.read().state.position[J["m2_drive_left"]]
     rig.run(0.1)
     assert rig.backend.read().state.position[J["m2_drive_left"]] == held  # last value kept
@@ -133,6 +133,7 @@ def test_a_silent_board_goes_stale_is_sent_the_hold_and_holds_until_re_enabled(r
     rig.run(0.2)
     assert rig.states()["M2"] is BoardState.ENABLED and not link.lost
     assert rig.plant_velocity("m2_drive_left") == 2.0
+    assert rig.plant_velocity("m1_drive_left") == 2.0  # and the others with it
     assert np.allclose(rig.torques_since(t_drop), TORQUES)  # never released on the way
 
 

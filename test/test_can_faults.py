@@ -143,7 +143,8 @@ def test_replayed_stale_drive_encoder_frames_are_rejected_reported_and_move_noth
     assert all(m1_held)  # the host sent M1 the hold while its frames were being replayed
     m1_commands = [v for t, v in rig.seen("M1", "DriveCmd", since=t0 + 0.01)]
     assert m1_commands and all(v["VelLeft"] == 0.0 for v in m1_commands)
-    assert all(v["VelLeft"] == 2.0 for t, v in rig.seen("M2", "DriveCmd", since=t0))  # go on
+    m2_commands = [v for t, v in rig.seen("M2", "DriveCmd", since=t0 + 0.01)]
+    assert m2_commands and all(v["VelLeft"] == 0.0 for v in m2_commands)  # one chain: all hold
     assert all(d.level is Level.WARN and "invalid" in d.message for d in diags)
     assert int(diags[-1].values["e2e.wrong_sequence"]) + int(
         diags[-1].values["e2e.implausible"]

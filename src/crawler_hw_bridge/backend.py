@@ -23,7 +23,9 @@ explicit disable releases. Safety rules:
 - A board in HOLD (its command frames failed the E2E check) is sent the hold and returns by
   itself. A board that leaves ENABLED/HOLD without being asked (fault, watchdog, reboot, stale)
   is *lost*: the hold until an explicit :meth:`set_enabled` (True), whose ENABLE also clears a
-  latched fault (the board resumes from its hold). The other boards continue.
+  latched fault (the board resumes from its hold). While any board holds, every board holds:
+  the chain is one mechanism, and modules driving against a braked one crept the robot 7 mm
+  (bench/faults.py, board silence).
 - :meth:`set_e_stop` sends the broadcast e-stop frame at once and every 100 ms while latched;
   :meth:`stop` sends it too (the node's shutdown, also on SIGINT, calls :meth:`stop`): the
   boards hold.
@@ -474,8 +476,9 @@ class CanBackend(Backend):
             self._request(link, now)
 
     def _setpoints(self, board: str, kind: str) -> dict[str, float]:
-        """The command for an active board; else its hold, or zero once explicitly disabled."""
-        if self.board_active(board):
+        """The command while every board is active; else the hold, or zero once explicitly
+        disabled."""
+        if all(self.board_active(b) for b in self.boards):
             command = self._command
         elif self.released:
             command = RobotCommand.zero()
