@@ -2,7 +2,9 @@
 
 - sensor data (joint states, IMU, ground truth): best effort, keep last 5 — a late sample is
   worth less than the next one;
-- commands: reliable, keep last 1 — only the newest command matters, and it must arrive;
+- commands: reliable, keep last 10 — the newest command matters and it must arrive; a queue
+  rather than one slot, so that a malformed message from elsewhere (rejected) cannot overwrite a
+  controller's valid command before the bridge takes it (bench/faults.py, malformed rows);
 - latched (e-stop state, SEA setpoints, robot description): reliable, keep last 1, transient
   local — a node that starts late gets the last value;
 - diagnostics: reliable, keep last 10;
@@ -22,7 +24,7 @@ from rclpy.qos import (
 SENSOR = qos_profile_sensor_data
 COMMAND = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=1,
+    depth=10,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
