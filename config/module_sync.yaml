@@ -34,6 +34,6 @@
     online:
       period_s: 0.04
       rate_nm_per_s: 0.5
-    cmd_timeout_s: 0.5
+    cmd_timeout_s: 0.25
     state_timeout_s: 0.1
     roll_override_timeout_s: 0.2

@@ -374,6 +374,22 @@ def test_command_timeout_stops():
     assert np.abs(out.velocity).max() < 1e-3  # holding position
 
 
+@pytest.mark.parametrize(
+    ("command", "age_s", "lost"),
+    [
+        (BodyCommand(0.1, 0.0), 0.2, False),  # fresh
+        (BodyCommand(0.1, 0.0), 0.3, True),  # silent while crawling: a fault
+        (BodyCommand(0.0, 0.2), 0.3, True),  # silent while rolling
+        (BodyCommand(0.0, 0.0), 5.0, False),  # silent after a stop: no fault
+    ],
+)
+def test_command_lost_only_when_silent_mid_motion(command, age_s, lost):
+    sync = ModuleSync(config(cmd_timeout_s=0.25))
+    assert not sync.command_lost(10.0)  # nothing received yet: no fault either
+    sync.set_body_command(command, 10.0)
+    assert sync.command_lost(10.0 + age_s) is lost
+
+
 @pytest.mark.parametrize("age", [0.11, 1.0])
 def test_stale_state_gives_zero(age):
     sync, plant = ModuleSync(config(state_timeout_s=0.1)), Plant()

@@ -177,7 +177,7 @@ MODULE_SYNC_SPECS: tuple[ParamSpec, ...] = (
         0.0,
         10.0,
     ),
-    ParamSpec("cmd_timeout_s", 0.5, "cmd_body older than this counts as zero, s", 0.01, 10.0),
+    ParamSpec("cmd_timeout_s", 0.25, "cmd_body older than this counts as zero, s", 0.01, 10.0),
     ParamSpec(
         "state_timeout_s",
         0.1,
@@ -471,6 +471,14 @@ class ModuleSync:
     def set_e_stop(self, latched: bool) -> None:
         """While latched the output is the hold (zero speed, feed-forward kept)."""
         self._e_stop = latched
+
+    def command_lost(self, now_s: float) -> bool:
+        """True while the last ``cmd_body`` asked for motion and is older than
+        ``cmd_timeout_s``: the operator went silent mid-motion (the reference is zero: the robot
+        stopped and holds). A silence after a zero command is no fault."""
+        if self._cmd_time is None or now_s - self._cmd_time <= self.config.cmd_timeout_s:
+            return False
+        return self._cmd.crawl_speed_mps != 0.0 or self._cmd.roll_rate_radps != 0.0
 
     @property
     def status(self) -> SyncStatus:

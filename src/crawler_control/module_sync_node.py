@@ -106,6 +106,12 @@ class ModuleSyncNode(ControllerNode):
         }
         if st.safe_reason is not None:
             level, text = Level.WARN, f"holding: {st.safe_reason}"
+        elif self.core.command_lost(self.now_s()):
+            timeout = self.core.config.cmd_timeout_s
+            level, text = (
+                Level.WARN,
+                f"cmd_body silent > {timeout:g} s while moving: stopped, holding",
+            )
         elif not all(st.traction):
             lost = [f"m{i + 1}" for i, a in enumerate(st.traction) if not a]
             level, text = Level.WARN, f"traction lost on {', '.join(lost)}: others carry the load"
