@@ -20,8 +20,11 @@ def test_sim_bridge_process_publishes_and_exits_cleanly_on_sigint(ros_context):
     from rclpy.executors import SingleThreadedExecutor
 
     env = dict(os.environ)  # conftest: loopback discovery and this run's ROS_DOMAIN_ID
+    # No controllers here: by default sim time would stand still until they command
+    # (test_bridge_node.py); this test is about the process, so the bridge steps at once.
+    args = ["-p", "real_time_factor:=2.0", "-p", "wait_for_controllers:=false"]
     child = subprocess.Popen(
-        [*executable("bridge", "crawler_bridge.main"), "--ros-args", "-p", "real_time_factor:=2.0"],
+        [*executable("bridge", "crawler_bridge.main"), "--ros-args", *args],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

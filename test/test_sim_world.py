@@ -104,7 +104,8 @@ def test_all_scenarios_load_with_expectations() -> None:
     assert set(SCENARIOS) <= set(scenario_names())
     for name in SCENARIOS:
         sc = load_scenario(name)
-        assert sc.mu > 0 and sc.expect.get("stays_in_pipe_s", 0) > 0
+        # diameter_step has no open-loop expectation (its robot needs the SEAs on)
+        assert sc.mu > 0 and (name == "diameter_step" or sc.expect.get("stays_in_pipe_s", 0) > 0)
         assert 0.065 - 1e-9 <= sc.start_diameter_m <= 0.100 + 1e-9
     assert load_scenario("vertical_glossy").mu == pytest.approx(0.55)
     assert load_scenario("diameter_step").main.frame_at(1e9)[3] == pytest.approx(0.0325)
