@@ -10,7 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from crawler_bridge.node import BRIDGE_SPECS
+from crawler_bridge.params import BRIDGE_SPECS
 from crawler_bridge.registry import load_plugin
 from crawler_bringup.arguments import PLOT_SUFFIXES, new_directory, number, output_file
 from crawler_bringup.errors import UsageError
