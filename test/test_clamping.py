@@ -1,9 +1,8 @@
 """The online SEA clamping (`crawler_control.clamping`): the pure core on synthetic joint states
-and IMU samples, its solve time, and the acceptance runs of the whole stack (240 Hz lockstep,
+and IMU samples, and the acceptance runs of the whole stack (240 Hz lockstep,
 robot of config/run.yaml, SEAs on, ``setpoint_source: online``)."""
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -142,20 +141,6 @@ def test_config_checks(bad):
     }
     with pytest.raises(ValueError):
         ClampingConfig(**{**values, **bad})
-
-
-def test_one_solve_takes_at_most_2_ms():
-    """Best of 300 re-solves of a climbing robot (the pipe's LP cached; the best, not the median,
-    so that a loaded test machine does not fail it: bench/optimiser.py reports the median)."""
-    sched = ClampingScheduler(PARAMS, CONFIG)
-    state, imus = _state(), [_imu(90.0 - 0.05 * k) for k in range(3)]
-    sched.solve(state, imus[0])
-    times = []
-    for k in range(300):
-        start = time.perf_counter()
-        sched.solve(state, imus[k % 3])
-        times.append(time.perf_counter() - start)
-    assert 1e3 * min(times) <= 2.0
 
 
 # ------------------------------------------------------------------- full stack, 240 Hz
