@@ -29,6 +29,7 @@ from crawler_msgs_py.messages import (
     RobotState,
     SeaCommand,
     SeaSetpoint,
+    diagnostic_array,
     roll_about_axis,
     s_to_stamp,
     stamp_to_s,
@@ -175,6 +176,19 @@ def test_diagnostics_round_trip_and_bad_level():
     assert Diagnostic.from_msg(diag.to_msg()) == diag
     with pytest.raises(MalformedMessageError, match=r"diagnostics\.level"):
         Diagnostic.from_msg(DiagnosticStatus(level=bytes([7])))
+
+
+@pytest.mark.parametrize(
+    ("namespace", "name"),
+    [
+        ("/", "omnicrawler/bridge: watchdog"),
+        ("/robot1", "robot1/omnicrawler/bridge: watchdog"),
+        ("/fleet/robot2", "fleet/robot2/omnicrawler/bridge: watchdog"),
+    ],
+)
+def test_diagnostic_names_carry_the_namespace(namespace, name):
+    diag = Diagnostic("omnicrawler/bridge: watchdog", Level.OK, "commands fresh")
+    assert [s.name for s in diagnostic_array(1.0, [diag], namespace).status] == [name]
 
 
 @pytest.mark.parametrize("t_s", [0.0, 1.5, 12.999999999, 1e6 + 0.25])

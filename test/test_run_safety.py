@@ -42,6 +42,7 @@ CONFLICT = "another robot or run publishes on ROS_DOMAIN_ID"
         (["--can-log", "frames.asc"], "--can-log: needs --backend can or can-emulated"),
         (["--backend", "can-emulated", "--can-log", "/proc/f.asc"], "on a proc filesystem"),
         (["--backend", "can", "--mu", "0.5"], "--mu: simulated backends only"),
+        (["--namespace", "robot-1"], "--namespace: Invalid namespace: namespace must not contain"),
     ],
 )
 def test_out_of_range_numbers_and_bad_output_paths_exit_2_with_one_line(argv, needle, capsys):
@@ -266,3 +267,22 @@ def test_a_plot_that_cannot_be_written_after_the_run_is_a_fault_not_a_traceback(
     report = json.loads(out)  # (fd capture: the sim backend writes to fd 1 itself)
     assert "plot" not in report
     assert "plot not written: [Errno 28] No space left on device" in report["faults"]
+
+
+@pytest.mark.ros
+@pytest.mark.multiprocess
+def test_two_robots_under_two_namespaces_share_one_domain():
+    """Each run's nodes, topics, clock and diagnostics under its namespace: one robot falls
+    (glossy pipe, springs only), the other climbs as if alone and reports none of its faults."""
+    falls = ["--namespace", "robot1", "--scenario", "vertical_glossy", "--sea", "off"]
+    climbs = ["--namespace", "/robot2", "--scenario", "vertical_acrylic"]
+    args = ["--duration", "2", "--json", *RUN_240]
+    results = [_finish(c) for c in [_run([*falls, *args]), _run([*climbs, *args])]]
+    for code, _out, err in results:
+        assert code == 0, err[-500:]
+    fell, climbed = (json.loads(out) for _code, out, _err in results)
+    assert fell["ros_domain_id"] == climbed["ros_domain_id"]
+    assert (fell["namespace"], climbed["namespace"]) == ("/robot1", "/robot2")
+    assert fell["fell"] and fell["faults"]
+    assert not climbed["fell"] and climbed["faults"] == []
+    assert climbed["climbed_m"] == pytest.approx(0.2, abs=0.02)

@@ -410,7 +410,10 @@ class BridgeNode(Node):
         wall = time.monotonic()
         if not self._health.due(entries, wall, self.params["diagnostics_rate_hz"]):
             return
-        self._outputs.publish(Topics.DIAGNOSTICS, diagnostic_array(self.backend.now_s(), entries))
+        self._outputs.publish(
+            Topics.DIAGNOSTICS,
+            diagnostic_array(self.backend.now_s(), entries, self.get_namespace()),
+        )
         self._health.published(entries, wall, self.backend.now_s(), self.cycles)
 
     # -- teardown -----------------------------------------------------------------------------

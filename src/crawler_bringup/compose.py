@@ -86,6 +86,15 @@ DISCOVERY_S = 0.3
 LINGER_S = 2.0
 
 
+def namespace_arguments(namespace: str) -> list[str]:
+    """The run's global ROS arguments: every node under ``namespace`` (absolute), and the
+    simulated clock with it (``/clock`` is absolute; two sims on one domain each need their own,
+    and a node's time source follows the same remapping)."""
+    if namespace == "/":
+        return []
+    return ["--ros-args", "-r", f"__ns:={namespace}", "-r", f"{Topics.CLOCK}:={namespace}/clock"]
+
+
 class DomainConflictError(RuntimeError):
     """Something outside the run publishes on its guarded topics; the text says what and
     where (one line)."""
@@ -118,7 +127,7 @@ class Bringup:
         # No rclpy signal handlers: `execute` handles SIGINT itself (rclpy's handler does not
         # stop a spin on a non-default context).
         rclpy.init(
-            args=[],
+            args=namespace_arguments(opts.namespace),
             context=self.context,
             domain_id=domain_id,
             signal_handler_options=SignalHandlerOptions.NO,
@@ -264,14 +273,21 @@ class Bringup:
         states = 3 + (self.sea is not None) + (self.log is not None)
         states += self.replayer is not None or self.commander.speed_mps is not None
         clocks = sum(1 for n in self.nodes if n is not b and n.get_parameter("use_sim_time").value)
+
+        def subscribers(topic: str) -> int:  # the name as remapped (the clock, by --namespace)
+            return b.count_subscribers(b.resolve_topic_name(topic))
+
+        def publishers(topic: str) -> int:
+            return b.count_publishers(b.resolve_topic_name(topic))
+
         return (
-            b.count_subscribers(Topics.JOINT_STATES) >= states
-            and b.count_publishers(Topics.MODULE_COMMANDS) >= 1
-            and (self.sea is None or b.count_publishers(Topics.SEA_COMMANDS) >= 1)
-            and b.count_subscribers(Topics.GROUND_TRUTH_CONTACTS) >= 1
-            and b.count_subscribers(Topics.CLOCK) >= clocks
-            and b.count_subscribers(Topics.BODY_COMMAND) >= 1
-            and (self.replayer is None or b.count_subscribers(Topics.JOY) >= 1)
+            subscribers(Topics.JOINT_STATES) >= states
+            and publishers(Topics.MODULE_COMMANDS) >= 1
+            and (self.sea is None or publishers(Topics.SEA_COMMANDS) >= 1)
+            and subscribers(Topics.GROUND_TRUTH_CONTACTS) >= 1
+            and subscribers(Topics.CLOCK) >= clocks
+            and subscribers(Topics.BODY_COMMAND) >= 1
+            and (self.replayer is None or subscribers(Topics.JOY) >= 1)
         )
 
     def wait_for_discovery(self, timeout_s: float = 10.0) -> bool:

@@ -51,6 +51,7 @@ class RunOptions:
     can_log: Path | None = None
     settle_s: float = 0.0
     design_mu: float | None = None  # None: run.yaml's sea_online.design_mu
+    namespace: str = "/"  # every node and topic of the run under it (absolute, e.g. /robot1)
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,8 @@ or range), 130 interrupted by SIGINT (the summary of the part that ran is still 
 second SIGINT ends the process at once).
 
 The run's ROS domain: ``ROS_DOMAIN_ID`` if set, else a free one picked for the run
-(:mod:`crawler_bringup.domain`), reported as ``ros_domain_id``.
+(:mod:`crawler_bringup.domain`), reported as ``ros_domain_id``. With ``--namespace NS`` every node,
+topic, service and the sim's clock live under ``/NS``, and several runs share one domain.
 """
 
 from __future__ import annotations
@@ -132,6 +133,7 @@ def _execute(
             "publish_rate_hz": bridge.params["publish_rate_hz"],
             "executor": bringup.executor_name,
             "ros_domain_id": bringup.domain_id,
+            "namespace": opts.namespace,
             "wall_time_s": round(time.monotonic() - wall0, 3),
             "real_time_factor": round(sim_time / stepping, 3),
             "loop_rate_hz": round(bridge.cycles / stepping, 1),

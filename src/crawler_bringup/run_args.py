@@ -10,6 +10,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from rclpy.validate_namespace import InvalidNamespaceException, validate_namespace
+
 from crawler_bridge.params import BRIDGE_SPECS
 from crawler_bridge.registry import load_plugin
 from crawler_bringup.arguments import PLOT_SUFFIXES, new_directory, number, output_file
@@ -88,6 +90,16 @@ def _joy_script(text: str) -> Any:
         return load_joy_script(text)
     except JoyScriptError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _namespace(text: str) -> str:
+    """A ROS namespace, made absolute (``robot1`` -> ``/robot1``)."""
+    namespace = "/" + text.strip().lstrip("/")
+    try:
+        validate_namespace(namespace)
+    except InvalidNamespaceException as exc:
+        raise argparse.ArgumentTypeError(str(exc).splitlines()[0]) from None
+    return namespace
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -177,6 +189,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="log every CAN frame (.asc or .blf; can and can-emulated backends)",
     )
+    parser.add_argument(
+        "--namespace",
+        type=_namespace,
+        default="/",
+        metavar="NS",
+        help="run every node, topic and the sim clock under this ROS namespace, e.g. robot1: "
+        "several robots on one ROS_DOMAIN_ID (%(default)s)",
+    )
 
 
 def options_from_args(args: argparse.Namespace) -> RunOptions:
@@ -199,6 +219,7 @@ def options_from_args(args: argparse.Namespace) -> RunOptions:
         args.can_log,
         args.settle,
         args.design_mu,
+        args.namespace,
     )
 
 

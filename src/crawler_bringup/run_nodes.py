@@ -20,6 +20,7 @@ lockstep run does the same thing at the same sim time on every run.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Any
 
 from rclpy.node import Node
@@ -36,6 +37,7 @@ from crawler_msgs_py.messages import (
     Diagnostic,
     RobotState,
     SeaSetpoint,
+    namespace_prefix,
     s_to_stamp,
     stamp_to_s,
 )
@@ -214,7 +216,11 @@ class RunRecorder(Node):
     def _on_diagnostics(self, msg: Any) -> None:
         if self._states < 2:  # the controllers may still report the wait for the first state
             return
+        prefix = namespace_prefix(self.get_namespace())
         for status in msg.status:
+            if not status.name.startswith(prefix):
+                continue  # another robot's, on the shared /diagnostics
             entry = self._parse(Diagnostic.from_msg, status)
             if entry is not None:
+                entry = replace(entry, name=entry.name.removeprefix(prefix))
                 self.monitor.add_diagnostic(entry, stamp_to_s(msg.header.stamp))

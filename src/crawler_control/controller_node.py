@@ -156,7 +156,9 @@ class ControllerNode(Node):
     def publish_diagnostics(self) -> list[Diagnostic]:
         """Publish the current statuses now; returns them."""
         entries = self.diagnostics()
-        self._diag_pub.publish(diagnostic_array(max(self.now_s(), 0.0), entries))
+        self._diag_pub.publish(
+            diagnostic_array(max(self.now_s(), 0.0), entries, self.get_namespace())
+        )
         self._diag_levels = {e.name: e.level for e in entries}
         self._diag_last_s = self._steady.now().nanoseconds * 1e-9
         return entries

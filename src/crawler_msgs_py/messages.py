@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import IntEnum
 from typing import ClassVar
 
@@ -473,9 +473,20 @@ class Diagnostic:
         )
 
 
-def diagnostic_array(stamp_s: float, entries: Iterable[Diagnostic]) -> DiagnosticArray:
-    """Pack diagnostics for ``/diagnostics``."""
+def namespace_prefix(namespace: str) -> str:
+    """What names a diagnostic of a node in ``namespace`` (absolute) begin with on the shared
+    ``/diagnostics``: ``""`` at the root, ``"robot1/"`` under ``/robot1``."""
+    inner = namespace.strip("/")
+    return f"{inner}/" if inner else ""
+
+
+def diagnostic_array(
+    stamp_s: float, entries: Iterable[Diagnostic], namespace: str = "/"
+) -> DiagnosticArray:
+    """Pack diagnostics for ``/diagnostics``, each name under :func:`namespace_prefix`, so that
+    robots in other namespaces sharing the topic stay apart."""
     msg = DiagnosticArray()
     msg.header.stamp = s_to_stamp(stamp_s)
-    msg.status = [e.to_msg() for e in entries]
+    prefix = namespace_prefix(namespace)
+    msg.status = [replace(e, name=prefix + e.name).to_msg() for e in entries]
     return msg
