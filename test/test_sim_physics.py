@@ -114,6 +114,25 @@ def test_too_little_friction_slips_without_crashing() -> None:
         backend.stop()
 
 
+def test_a_robot_that_left_the_pipe_is_frozen_where_it_left_with_an_error() -> None:
+    """μ 0.2, drives at rest: it slides out of the bottom of the pipe; once no module is inside,
+    the physics stops (no free fall to -2 km), the clock runs on and the pipe status says so."""
+    backend = _started(physics_hz=240.0, mu=0.2)
+    try:
+        while backend.left_pipe_s is None and backend.now_s() < 5.0:
+            backend.advance(0.1)
+        assert backend.left_pipe_s is not None, "never left the pipe"
+        z = backend.read().pose.position[2]
+        assert z < 0.0  # below the pipe's open end (z = 0)
+        backend.advance(1.0)
+        assert backend.read().pose.position[2] == z
+        assert backend.now_s() == pytest.approx(backend.left_pipe_s + 1.0, abs=0.11)
+        (pipe,) = [d for d in backend.diagnostics() if d.name.endswith(": pipe")]
+        assert pipe.level.name == "ERROR" and "physics stopped" in pipe.message, pipe
+    finally:
+        backend.stop()
+
+
 def test_roll_by_the_commanded_angle_while_clamped() -> None:
     """Rolling the modules in sync turns the robot about the pipe axis by −(d/D)·(roll joint
     angle) (each module rolls on the wall); command +30°."""

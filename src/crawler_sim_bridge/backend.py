@@ -66,6 +66,8 @@ from crawler_sim_bridge.world import (
 )
 
 DIAG_PREFIX = "omnicrawler/sim_backend"
+#: How often the physics checks that the robot is still inside the pipe, s of sim time.
+PIPE_CHECK_S = 0.05
 
 
 class SimBackend(Backend):
@@ -166,6 +168,7 @@ class SimBackend(Backend):
         self._t_target = 0.0
         self._last_read_t = 0.0
         self._last_read_v = np.zeros(3)
+        self.left_pipe_s: float | None = None  # sim time the physics stopped at (robot left)
 
     @property
     def client(self) -> Any:
@@ -212,6 +215,7 @@ class SimBackend(Backend):
             self._cid, self.robot_description(), position, frame, q0, self.mu, sim
         )
         self.actuation = Actuation(self.model, self.joint_setup, q0.tolist(), self.physics_hz)
+        self._pipe_check_steps = max(1, round(PIPE_CHECK_S * self.physics_hz))
         self._normal = [0.0] * len(MODULES)
         self._points = [(0.0, 0.0, 0.0)] * len(MODULES)
         self._reset_counters()
@@ -271,6 +275,12 @@ class SimBackend(Backend):
 
     # ----------------------------------------------------------------- physics step
     def _step(self) -> None:
+        """One physics step; once the whole robot has left the pipe, only the clock runs (the
+        world that was simulated no longer holds it: no free fall to -2 km, the telemetry shows
+        where it left)."""
+        if self.left_pipe_s is not None:
+            self._steps += 1
+            return
         pb, cid, body = pybullet, self._cid, self._body
         assert body is not None
         rid = body.body_id
@@ -302,6 +312,8 @@ class SimBackend(Backend):
         )
         pb.stepSimulation(physicsClientId=cid)
         self._steps += 1
+        if self._steps % self._pipe_check_steps == 0 and self._inside().count(True) == 0:
+            self.left_pipe_s = self.now_s()
 
     # ----------------------------------------------------------------- measurements
     def read(self) -> BackendSample:
@@ -350,14 +362,14 @@ class SimBackend(Backend):
             self._body.body_id, self._body.passive_ids[1:3], physicsClientId=self._cid
         )
         out += self.actuation.diagnostics(DIAG_PREFIX, [st[0] for st in states])
-        inside = self.robot_in_pipe()
-        out.append(
-            Diagnostic(
-                f"{DIAG_PREFIX}: pipe",
-                Level.OK if inside else Level.ERROR,
-                "inside the pipe" if inside else "robot left the pipe",
-            )
-        )
+        left = self.left_pipe_s
+        if left is not None:
+            message = f"robot left the pipe (all out at {left:.2f} s: physics stopped, frozen)"
+        else:
+            message = "inside the pipe" if all(self._inside()) else "robot left the pipe"
+        values = {} if left is None else {"left_at_s": f"{left:.3f}"}
+        level = Level.OK if message == "inside the pipe" else Level.ERROR
+        out.append(Diagnostic(f"{DIAG_PREFIX}: pipe", level, message, values))
         return out
 
     # ----------------------------------------------------------------- geometry and truth
@@ -409,12 +421,16 @@ class SimBackend(Backend):
 
     def robot_in_pipe(self) -> bool:
         """True while every module centre lies inside a pipe of the world (within its radius)."""
+        return all(self._inside())
+
+    def _inside(self) -> list[bool]:
+        """Per module: its centre lies inside a pipe of the world (within its radius)."""
         assert self.world is not None
+        inside = []
         for point in self.module_positions():
             path, s, dist = self.world.locate(point)
-            if dist > path.frame_at(s)[3]:
-                return False
-        return True
+            inside.append(dist <= path.frame_at(s)[3])
+        return inside
 
     # ----------------------------------------------------------------- pictures
     def snapshot(
