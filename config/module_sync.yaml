@@ -27,7 +27,7 @@
       incline_deg: 90.0           # vertical pipe, module 1 up
       feedforward_fraction: 1.0   # weight component along the pipe as drive effort feed-forward
       share: [1.0, 2.0, 1.0]      # m2 is pressed by both links: N2 ≈ N1 + N3 (sim 2.5/4.9/2.4 N)
-      source: params              # or "online": incline and shares from the online clamping
+      source: online              # incline and shares from the online clamping; "params": the two above
     # online clamping (crawler_control/clamping.py, as sea_torque_controller's; load.source online)
     design_mu: 0.55
     margin: 1.2

@@ -13,7 +13,7 @@
     i_limit_nm: 0.3
     max_output_rate_nm_per_s: 200.0
     state_timeout_s: 0.05
-    setpoint_source: topic        # or "schedule" (the statics optimiser below) or "online"
+    setpoint_source: online       # or "topic" (sea_setpoints) or "schedule" (the optimiser below)
     # online (crawler_control/clamping.py): tau2, tau3 re-solved from the J1/J4 spring torques,
     # joint angles (pipe diameter) and the IMU (incline, roll), sized for design_mu / margin.
     design_mu: 0.55               # the glossy lining: the least friction the robot must climb on

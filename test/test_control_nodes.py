@@ -846,7 +846,10 @@ def sea_cmds(h):
 
 
 def test_sea_tracks_topic_setpoint_trips_and_resets(make):
-    h = make(SeaTorqueControllerNode, [Parameter("torque_limit_nm", value=0.5)])
+    h = make(
+        SeaTorqueControllerNode,
+        [Parameter("torque_limit_nm", value=0.5), Parameter("setpoint_source", value="topic")],
+    )
     spy = h.spy()
     h.listen(Topics.SEA_COMMANDS, Topics.DIAGNOSTICS)
     out = h.received[Topics.SEA_COMMANDS]
@@ -892,7 +895,7 @@ def test_sea_tracks_topic_setpoint_trips_and_resets(make):
 
 
 def test_sea_rejects_malformed_setpoint_and_holds_on_silence(make):
-    h = make(SeaTorqueControllerNode)
+    h = make(SeaTorqueControllerNode, [Parameter("setpoint_source", value="topic")])
     spy = h.spy()
     h.listen(Topics.SEA_COMMANDS)
     out = h.received[Topics.SEA_COMMANDS]
@@ -950,7 +953,7 @@ def test_sea_schedule_mode_publishes_the_scheduled_setpoints(make):
 def test_sea_follows_the_bridges_latch_not_the_request_topic(make):
     """Latched at the bridge, the SEAs hold their torque; a false on e_stop (the attack of
     issue 10) does not resume control, only the bridge's cleared state does."""
-    h = make(SeaTorqueControllerNode)
+    h = make(SeaTorqueControllerNode, [Parameter("setpoint_source", value="topic")])
     spy = h.spy()
     h.listen(Topics.SEA_COMMANDS)
     out = h.received[Topics.SEA_COMMANDS]

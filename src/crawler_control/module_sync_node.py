@@ -44,7 +44,7 @@ from crawler_msgs_py.names import Topics
 LOAD_SOURCES = ("params", "online")
 LOAD_SOURCE = ParamSpec(
     "load.source",
-    "params",
+    "online",
     "params: load.incline_deg / load.share; online: from the online clamping solution "
     "(joint_states, imu, design_mu / margin), as sea_torque_controller's setpoints",
     choices=LOAD_SOURCES,

@@ -119,7 +119,7 @@ def sea_specs(robot: RobotParams) -> tuple[ParamSpec, ...]:
         ),
         ParamSpec(
             "setpoint_source",
-            "topic",
+            "online",
             "topic: setpoints from sea_setpoints; schedule: from the statics optimiser for the "
             "schedule.* pipe; online: from the robot's joint states and IMU (clamping.py)",
             choices=SOURCES,
