@@ -154,6 +154,12 @@ class ClampingScheduler:
         """Time of the last solve attempt (s; −inf before the first)."""
         return self._solved_s
 
+    def clock_reset(self) -> None:
+        """The clock went back (a restarted simulation): re-solve at the next update and ramp
+        from there; the current setpoint stays."""
+        self._last_s = None
+        self._solved_s = -math.inf
+
     def reconfigure(self, config: ClampingConfig) -> None:
         """New configuration; re-solves at the next update."""
         self.config = config

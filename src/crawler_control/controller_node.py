@@ -17,7 +17,8 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from crawler_control.params import declare, parameter_values
@@ -28,6 +29,9 @@ from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS
 
 WARN_THROTTLE_S = 2.0
+#: A jump of the node clock backwards by more than this is a clock reset (a restarted
+#: simulation), s.
+CLOCK_BACK_S = 0.001
 _DIAG_PERIOD_S = 1.0
 _DIAG_CHECK_S = 0.1
 T = TypeVar("T")
@@ -59,6 +63,15 @@ class ControllerNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(_DIAG_CHECK_S, self._check_diagnostics, clock=self._steady)
         self.malformed_count = 0
+        self.clock_resets = 0
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(
+                min_forward=None,
+                min_backward=Duration(nanoseconds=-int(CLOCK_BACK_S * 1e9)),
+                on_clock_change=False,
+            ),
+            post_callback=self._on_clock_jump,
+        )
 
     # -- for subclasses -----------------------------------------------------------------------
     def parameter_specs(self) -> Sequence[ParamSpec]:
@@ -76,6 +89,19 @@ class ControllerNode(Node):
     def diagnostics(self) -> list[Diagnostic]:
         """The node's current statuses."""
         raise NotImplementedError
+
+    def clock_reset(self) -> None:
+        """The node clock went back (a restarted simulation): forget what was timed or stamped
+        on the old clock (the cores' ``clock_reset``), so the node follows the new one."""
+        raise NotImplementedError
+
+    def _on_clock_jump(self, jump: TimeJump) -> None:
+        self.clock_resets += 1
+        back_s = -jump.delta.nanoseconds * 1e-9
+        self.get_logger().warning(
+            f"clock went back {back_s:.3f} s (a restarted simulation?): timed state reset"
+        )
+        self.clock_reset()
 
     def publish_safe_state(self) -> None:
         """Publish what puts the node's actuators in the safe state (default: nothing)."""

@@ -442,6 +442,15 @@ class ModuleSync:
         self._spreads = (0.0, 0.0)
         self._roll_owner = "teleop"
 
+    def clock_reset(self) -> None:
+        """The clock went back (a restarted simulation): forget the old clock's stamps and the
+        commands stamped with it (the robot stands until a new cmd_body); the loops, the load
+        and the e-stop stay."""
+        self._cmd, self._cmd_time = BodyCommand(), None
+        self._override, self._override_time = None, -math.inf
+        self._last_stamp = None
+        self._traction.reset()
+
     # -- inputs -----------------------------------------------------------------------------
     def reconfigure(self, config: ModuleSyncConfig) -> None:
         """New gains/limits; the loops keep their state."""

@@ -90,6 +90,10 @@ class ModuleSyncNode(ControllerNode):
             ClampingConfig.from_params(values, self.robot.joint_torque_limit_nm),
         )
 
+    def clock_reset(self) -> None:
+        self.core.clock_reset()
+        self.clamping.clock_reset()
+
     def apply_config(self, config: tuple[ModuleSyncConfig, ClampingConfig]) -> None:
         self.core.reconfigure(config[0])
         self.clamping.reconfigure(config[1])

@@ -69,6 +69,10 @@ class OdometryNode(ControllerNode):
     def make_config(self, values: dict[str, Any]) -> OdometryConfig:
         return OdometryConfig.from_params(values)
 
+    def clock_reset(self) -> None:
+        """A restarted simulation is a new run: the odometry starts again at zero."""
+        self.core = PipeOdometry(self.robot, self.config)
+
     def apply_config(self, config: OdometryConfig) -> None:
         self.core.config = config
 

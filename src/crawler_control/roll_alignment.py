@@ -191,6 +191,14 @@ class RollAlignment:
         self._final_zero = False
         self._error = None
 
+    def clock_reset(self) -> None:
+        """The clock went back (a restarted simulation): an alignment under way starts again
+        toward its target (its timeout counted anew); otherwise only the last stamp is
+        forgotten."""
+        if self.phase is Phase.ALIGNING and self.target_rad is not None:
+            self.engage(self.target_rad)
+        self._last_stamp = None
+
     def cancel(self) -> bool:
         """Stop an alignment; True if one was running."""
         if self.phase is not Phase.ALIGNING:

@@ -58,6 +58,9 @@ class RollAlignmentNode(ControllerNode):
     def make_config(self, values: dict[str, Any]) -> RollAlignmentConfig:
         return RollAlignmentConfig.from_params(values)
 
+    def clock_reset(self) -> None:
+        self.core.clock_reset()
+
     def apply_config(self, config: RollAlignmentConfig) -> None:
         self.core.config = config
 

@@ -287,6 +287,13 @@ class SeaTorqueController:
         self._last_out = SeaCommand.zero()
         self._e_stop = False
 
+    def clock_reset(self) -> None:
+        """The clock went back (a restarted simulation): forget the old clock's last stamp, so
+        the new clock's joint states are taken (as after a gap: no derivative across it); the
+        setpoint, the torque and the e-stop stay."""
+        self._last_stamp = None
+        self._safe = "clock went back"  # the next sample resumes bumplessly, as after a gap
+
     def reconfigure(self, config: SeaConfig) -> None:
         """New stiffness/offsets/gains/limits; the loops keep their state."""
         self.config = config

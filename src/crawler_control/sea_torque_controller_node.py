@@ -102,6 +102,11 @@ class SeaTorqueControllerNode(ControllerNode):
             check_setpoint(scheduled, config.limits)
         return config, scheduled, clamping, slip
 
+    def clock_reset(self) -> None:
+        self.core.clock_reset()
+        self.clamping.clock_reset()
+        self.slip.clock_reset()
+
     def apply_config(
         self, config: tuple[SeaConfig, SeaSetpoint | None, ClampingConfig, SlipBoostConfig]
     ) -> None:

@@ -150,6 +150,13 @@ class SlipClamping:
         self._slip_since: float | None = None
         self._last_slip_s = -math.inf
 
+    def clock_reset(self) -> None:
+        """The clock went back (a restarted simulation): the speed estimate starts again from
+        the next samples; the boost relaxes from where it is."""
+        self._v_imu = None
+        self._imu_s = self._last_s = self._first_s = self._slip_since = None
+        self._last_slip_s = -math.inf
+
     def reconfigure(self, config: SlipBoostConfig) -> None:
         """New configuration (the estimate and the boost are kept)."""
         self.config = config

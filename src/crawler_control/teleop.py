@@ -235,6 +235,12 @@ class JoyTeleop:
         self.config = config
         self._s = _State()
 
+    def clock_reset(self) -> None:
+        """The clock went back (a restarted simulation): forget the old clock's stamps, so the
+        new clock's Joy messages are accepted; the e-stop state stays."""
+        self._s.last_stamp_s = -math.inf
+        self._s.last_accept_s = None
+
     # -- inspection -------------------------------------------------------------------------
     @property
     def e_stop(self) -> bool:

@@ -51,6 +51,9 @@ class TeleopNode(ControllerNode):
     def make_config(self, values: dict[str, Any]) -> TeleopConfig:
         return TeleopConfig.from_params(values)
 
+    def clock_reset(self) -> None:
+        self.core.clock_reset()
+
     def apply_config(self, config: TeleopConfig) -> None:
         self._emit(self.core.reconfigure(config))
         self._timer.cancel()
