@@ -179,4 +179,8 @@ def test_a_can_error_at_start_is_one_line_and_exit_code_1():
     assert result.returncode == 1
     assert "Traceback" not in result.stderr
     error_lines = [line for line in result.stderr.splitlines() if line.startswith("error:")]
-    assert error_lines == ['error: cannot open CAN bus: Unknown interface type "no-such-interface"']
+    assert error_lines == [
+        'error: cannot open CAN bus: Unknown interface type "no-such-interface" (interface '
+        "'no-such-interface', channel 'can0', 1000000 bit/s: the bridge parameters interface, "
+        "channel, bitrate)"
+    ]

@@ -199,9 +199,12 @@ class CanBackend(Backend):
         )
         try:
             self.bus.open()
-        except CanInitError:
+        except CanInitError as exc:
             self.bus.close()
-            raise
+            raise CanInitError(
+                f"{exc} (interface {cfg.interface!r}, channel {cfg.channel!r}, {cfg.bitrate} "
+                "bit/s: the bridge parameters interface, channel, bitrate)"
+            ) from exc
         now = self._clock()
         self.started_s = now
         self._next_tx = dict.fromkeys(self._period, now)
