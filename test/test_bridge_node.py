@@ -556,9 +556,12 @@ def test_malformed_commands_are_ignored_and_counted(rig, bad):
 
 
 def test_lockstep_steps_only_on_answers_and_falls_back_after_the_timeout(rig):
+    """(The timeout is 2 s so that the 0.2 s windows without answers stay shorter than it on a
+    loaded machine.)"""
+    timeout_s = 2.0
     backend = FakeBackend(initial_command=IDLE)
     bridge, probe, executor = rig(
-        backend, mode="lockstep", real_time_factor=0.0, lockstep_timeout_s=0.4
+        backend, mode="lockstep", real_time_factor=0.0, lockstep_timeout_s=timeout_s
     )
     answers = answer_every_state(probe, until_s=0.05)
     probe.answering = False
@@ -577,8 +580,8 @@ def test_lockstep_steps_only_on_answers_and_falls_back_after_the_timeout(rig):
     assert set(kinds(backend.writes)) == {CRAWL_K}
     assert bridge.lockstep_stalls == 0
     # The fallback fires after lockstep_timeout_s of wall time and the bridge runs on.
-    assert spin_until(executor, lambda: bridge.lockstep_stalls == 1, 5.0)
-    assert time.monotonic() - wall >= 0.4 - 0.05
+    assert spin_until(executor, lambda: bridge.lockstep_stalls == 1, 10.0)
+    assert time.monotonic() - wall >= timeout_s - 0.05
     assert spin_until(executor, lambda: bridge.now_s() > 0.1, 10.0)
     assert bridge.lockstep_stalls == 1  # the silent stream is not awaited again
     assert spin_until(
