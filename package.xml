@@ -15,6 +15,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
@@ -28,6 +29,9 @@
        packages: see README (pip). Optional, for simulation
        and figures only (a robot's install runs without them): pybullet (pip extra [sim]) and
        matplotlib (python3-matplotlib, pip extra [plots]). -->
+
+  <!-- Optional, started by launch/crawler.launch.py only where installed (else one line):
+       robot_state_publisher, joy (joy:=true), rviz2 (rviz:=true). -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

@@ -99,10 +99,9 @@ def test_launch_file_names_real_executables_and_configs():
     # launch/launch_ros are not on PyPI, so the launch file is checked by reading it.
     import ast
 
+    from crawler_bringup.launch_args import launch_arguments, pad_profiles
+
     tree = ast.parse((ROOT / "launch" / "crawler.launch.py").read_text())
-    strings = {
-        n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)
-    }
     calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
     launched = [c for c in calls if getattr(c.func, "id", "") == "node"]
     executables = {c.args[0].value for c in launched}
@@ -119,7 +118,11 @@ def test_launch_file_names_real_executables_and_configs():
     assert yamls and all((ROOT / "config" / name).is_file() for name in yamls)
     for pad in ("teleop_xbox", "teleop_ps"):
         assert (ROOT / "config" / f"{pad}.yaml").is_file()
-    assert {"backend", "scenario", "pad", "sea"} <= strings
+    # the arguments are crawler_bringup.launch_args' table (test_launch_args.py)
+    assert "launch_arguments" in {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
+    assert {"scenario", "pad", "sea"} <= {
+        a.name for a in launch_arguments(pad_profiles(ROOT / "config"))
+    }
 
 
 def test_launch_plan_gives_every_launched_node_known_parameters():

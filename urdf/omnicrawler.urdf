@@ -17,6 +17,13 @@
       <material name="yoke"/>
     </visual>
   </link>
+  <link name="imu_link">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="1e-06"/>
+      <inertia ixx="1e-12" iyy="1e-12" izz="1e-12" ixy="0" ixz="0" iyz="0"/>
+    </inertial>
+  </link>
   <link name="m1_chassis">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -152,6 +159,11 @@
       <material name="link"/>
     </visual>
   </link>
+  <joint name="imu_joint" type="fixed">
+    <parent link="base_link"/>
+    <child link="imu_link"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+  </joint>
   <joint name="m2_roll" type="continuous">
     <parent link="base_link"/>
     <child link="m2_chassis"/>

@@ -1,9 +1,10 @@
 """The ``can-emulated`` backend of ``ros2 run omnicrawler bridge``: the CAN parameters (the
-interface and channel are replaced by a private virtual bus) plus the pybullet plant's."""
+interface and channel are replaced by a private virtual bus) plus the pybullet plant's; the
+plant's pipe on ``pipe_markers`` as in the sim."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from rclpy.logging import get_logger
@@ -12,7 +13,7 @@ from crawler_bridge.registry import BackendPlugin
 from crawler_can_emulated.backend import EmulatedCanBackend
 from crawler_hw_bridge.config import CAN_SPECS, CanConfig
 from crawler_hw_bridge.plugin import forward_driver_log
-from crawler_sim_bridge.plugin import PLANT_SPECS, make_plant
+from crawler_sim_bridge.plugin import PLANT_SPECS, attach_pipe_markers, make_plant
 
 
 def make_backend(params: Mapping[str, Any]) -> EmulatedCanBackend:
@@ -26,9 +27,14 @@ def make_backend(params: Mapping[str, Any]) -> EmulatedCanBackend:
     )
 
 
+def _attach(node: Any) -> Callable[[], None]:
+    attach_pipe_markers(node)
+    return forward_driver_log(node)
+
+
 PLUGIN = BackendPlugin(
     specs=(*CAN_SPECS, *PLANT_SPECS),
     make=make_backend,
-    attach=forward_driver_log,
+    attach=_attach,
     extra="sim",
 )

@@ -110,8 +110,13 @@ class ControllerNode(Node):
         """Before the node goes away (`crawler_control.node_runtime.spin_node` calls it, also on
         Ctrl-C): :meth:`publish_safe_state`, unless Ctrl-C already took the context (the bridge
         watchdog zeroes then)."""
-        if self.context.ok():
+        if not self.context.ok():
+            return
+        try:
             self.publish_safe_state()
+        except RuntimeError:  # rclpy's SIGINT handler took the context since the check
+            if self.context.ok():
+                raise
 
     def now_s(self) -> float:
         """Node clock (ROS time: sim time with ``use_sim_time``), s."""

@@ -2,12 +2,27 @@
 
 from __future__ import annotations
 
+import gc
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+
+#: How long a RuntimeError out of spin waits for a Ctrl-C shutdown to show, s.
+_SHUTDOWN_RACE_S = 0.5
+
+
+def _shut_down_within(timeout_s: float) -> bool:
+    """True once rclpy's default context is shut down, waiting at most ``timeout_s`` s."""
+    deadline = time.monotonic() + timeout_s
+    while rclpy.ok():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 def spin_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None) -> int:
@@ -34,14 +49,18 @@ def spin_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None) -
         print(f"error: {exc or type(exc).__name__}", file=sys.stderr)
         rclpy.try_shutdown()
         return 1
+    # What exists now (numpy, scipy, the node) lives as long as the process: out of the
+    # collector's sight, so that the collections at exit do not walk it (~0.4 s less per exit).
+    gc.freeze()
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
         # Ctrl-C can shut the context down while the executor is taking a message; rclpy then
-        # raises a RuntimeError from the take instead of ExternalShutdownException.
-        if rclpy.ok():
+        # raises a RuntimeError from the take instead of ExternalShutdownException — sometimes
+        # before its signal thread has marked the context shut down.
+        if not _shut_down_within(_SHUTDOWN_RACE_S):
             raise
     finally:
         getattr(node, "shutdown", lambda: None)()

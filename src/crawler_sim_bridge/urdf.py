@@ -3,8 +3,13 @@
 Kinematic tree (root ``base_link`` = module 2's yoke, origin on its axis, x toward module 1)::
 
     base_link ─m2_roll─ m2_chassis
+        ├─imu_joint (fixed)─ imu_link
         ├─j2─ link1 ─j1─ m1_yoke ─m1_roll─ m1_chassis
         └─j3─ link2 ─j4─ m3_yoke ─m3_roll─ m3_chassis
+
+``imu_link`` is where the IMU sits: the simulated IMU reads ``base_link``'s own pose and rates
+(`crawler_sim_bridge.backend.SimBackend.read`), so the joint has zero offset; the frame exists
+so that ``imu`` messages (frame ``imu_link``) resolve on /tf.
 
 A module is a non-rolling yoke (carries the joints, the roll motor coupler) and the rolling chassis
 (motors, chains, lugs; mass ``module.mass_kg − simulation.yoke_mass_kg``), drawn as a cylinder and
@@ -27,9 +32,13 @@ import sys
 from pathlib import Path
 
 from crawler_model.config import config_dir
+from crawler_msgs_py.names import Frames
 from crawler_sim_bridge.model import SimModel
 
 ROBOT_NAME = "omnicrawler"
+IMU_LINK = Frames.IMU
+#: pybullet gives a link without <inertial> 1 kg; the IMU's mass is part of base_link's.
+_IMU_MASS_KG = 1e-6
 _COLOURS = {
     "chassis": "0.85 0.45 0.15 1",
     "lug": "0.15 0.15 0.15 1",
@@ -83,8 +92,10 @@ def _joint(
         f'  <joint name="{name}" type="{kind}">\n'
         f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
         f'    <origin xyz="{" ".join(map(_f, xyz))}" rpy="{" ".join(map(_f, rpy))}"/>\n'
-        f'    <axis xyz="{" ".join(map(_f, axis))}"/>\n'
     )
+    if kind == "fixed":
+        return text + "  </joint>\n"
+    text += f'    <axis xyz="{" ".join(map(_f, axis))}"/>\n'
     if kind == "revolute":
         assert limit is not None
         text += (
@@ -169,6 +180,12 @@ def urdf_text(model: SimModel) -> str:
         )
 
     parts.append(yoke("base_link", 0.0))
+    imu_inertia = _IMU_MASS_KG * 1e-6  # a 1 mm point: kg m²
+    parts.append(
+        f'  <link name="{IMU_LINK}">\n'
+        + _inertial(_IMU_MASS_KG, imu_inertia, imu_inertia, imu_inertia)
+        + "  </link>\n"
+    )
     for i in (1, 2, 3):
         parts.append(chassis(f"m{i}_chassis"))
     parts += [yoke("m1_yoke", length / 2), yoke("m3_yoke", -length / 2)]
@@ -177,6 +194,7 @@ def urdf_text(model: SimModel) -> str:
     spring = {"limit": (-limit, limit), "effort": r.joint_torque_limit_nm}
     sea_speed = model.sea.motor.no_load_speed_radps
     parts += [
+        _joint("imu_joint", "fixed", "base_link", IMU_LINK),
         _joint("m2_roll", "continuous", "base_link", "m2_chassis", rpy=(0, half_pi, 0), **roll),
         _joint(
             "j2",
