@@ -15,6 +15,7 @@ from pybullet_utils import bullet_client
 from crawler_model.config import RobotParams, config_dir, load_robot_file, load_yaml
 from crawler_model.pipes import PipePath, plan_world, ring_pieces
 from crawler_model.scenario import ScenarioError, load_scenario, scenario_names
+from crawler_msgs_py.names import Frames
 from crawler_sim_bridge.model import SimModel
 from crawler_sim_bridge.urdf import urdf_text
 from crawler_sim_bridge.world import build_pipe
@@ -177,14 +178,27 @@ def test_urdf_masses_and_joints_follow_table_one() -> None:
     params = RobotParams.from_yaml()
     root = ET.fromstring(urdf_text(SimModel.from_yaml()))
     mass = sum(float(m.get("value")) for m in root.iter("mass"))
-    assert mass == pytest.approx(3 * params.module_mass_kg + 2 * params.link_mass_kg)
+    assert mass == pytest.approx(3 * params.module_mass_kg + 2 * params.link_mass_kg, rel=1e-5)
     joints = {j.get("name"): j for j in root.iter("joint")}
-    assert set(joints) == {"j1", "j2", "j3", "j4", "m1_roll", "m2_roll", "m3_roll"}
+    assert set(joints) == {"j1", "j2", "j3", "j4", "m1_roll", "m2_roll", "m3_roll", "imu_joint"}
     spacing = float(joints["j1"].find("origin").get("xyz").split()[0])
     assert spacing == pytest.approx(params.link_length_m)
     assert float(joints["j2"].find("origin").get("xyz").split()[0]) == pytest.approx(
         params.module_length_m / 2
     )
+
+
+def test_urdf_has_imu_link_fixed_at_base_link_origin() -> None:
+    # The simulated IMU reads base_link's pose: imu_link sits on it, with no mass of its own
+    # (pybullet would give a link without <inertial> 1 kg).
+    root = ET.fromstring(urdf_text(SimModel.from_yaml()))
+    links = {link.get("name"): link for link in root.iter("link")}
+    assert float(links[Frames.IMU].find("inertial/mass").get("value")) < 1e-5
+    (joint,) = [j for j in root.iter("joint") if j.find("child").get("link") == Frames.IMU]
+    assert joint.get("type") == "fixed"
+    assert joint.find("parent").get("link") == Frames.BASE
+    origin = joint.find("origin")
+    assert [float(v) for v in (origin.get("xyz") + " " + origin.get("rpy")).split()] == [0.0] * 6
 
 
 def test_sim_model_validates_the_mapping_as_the_robot_file(tmp_path) -> None:

@@ -59,6 +59,20 @@ class ClimbMonitor:
     _no_contact_since_s: float | None = None
     _contact_lost_at_s: float | None = None
     _diagnostics: dict[str, Diagnostic] = field(default_factory=dict)
+    _route_m: list[tuple[float, float, float]] = field(default_factory=list)
+    _route_t_s: float = -math.inf
+
+    @property
+    def route_m(self) -> np.ndarray:
+        """The true positions of base_link (world, m), N×3 in time order: the route it took."""
+        return np.array(self._route_m).reshape(-1, 3)
+
+    def add_pose(self, t_s: float, position_m: tuple[float, float, float]) -> None:
+        """A ground-truth position of base_link at ``t_s`` (s; older or repeated stamps are
+        ignored)."""
+        if t_s > self._route_t_s:
+            self._route_t_s = t_s
+            self._route_m.append(position_m)
 
     @property
     def t_s(self) -> list[float]:

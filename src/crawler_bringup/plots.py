@@ -50,16 +50,29 @@ def plot_climb(
     *,
     commanded: tuple[float, float] | None = None,
     setpoints: Sequence[tuple[float, np.ndarray]] = (),
+    route: np.ndarray | None = None,
 ) -> Path:
     """Axial displacement, per-module wall normal force and joint torques against time, one PNG.
 
     ``commanded`` = (speed m/s, from s) adds the commanded displacement line from the position at
     that time on. The torque panel shows the applied joint torques (ground truth) with the SEA
     estimates dotted when the record has them, else the joint-state efforts; ``setpoints``
-    ((from s, J2/J3 Nm), in time order) are drawn dashed. Returns ``path``.
+    ((from s, J2/J3 Nm), in time order) are drawn dashed. ``route`` (N×3 world positions of
+    base_link, m) adds a side view (x–z) and a top view (x–y) of the path it took. Returns
+    ``path``.
     """
-    fig = _figure((9.0, 8.0))
-    ax_x, ax_n, ax_t = fig.subplots(3, 1, sharex=True)
+    with_route = route is not None and len(route) > 0
+    fig = _figure((13.0, 8.0) if with_route else (9.0, 8.0))
+    if with_route:
+        axes = fig.subplot_mosaic(
+            [["x", "side"], ["n", "side"], ["t", "top"]], width_ratios=[2.0, 1.0]
+        )
+        ax_x, ax_n, ax_t = axes["x"], axes["n"], axes["t"]
+        ax_n.sharex(ax_x)
+        ax_t.sharex(ax_x)
+        _route_panels(axes["side"], axes["top"], np.asarray(route))
+    else:
+        ax_x, ax_n, ax_t = fig.subplots(3, 1, sharex=True)
     rows = rec.has("axial_m")
     t, x = rec.array("t_s", rows), rec.array("axial_m", rows)
     if t.size:
@@ -108,6 +121,21 @@ def plot_climb(
     if title:
         fig.suptitle(title)
     return _save(fig, path)
+
+
+def _route_panels(side: Any, top: Any, route: np.ndarray) -> None:
+    """The path of base_link (world, m) seen from the side (x–z) and from above (x–y)."""
+    for ax, k, name in ((side, 2, "z"), (top, 1, "y")):
+        ax.plot(route[:, 0], route[:, k], lw=1.5, label="base_link (ground truth)")
+        ax.plot(*route[0, [0, k]], "o", color="g", label="start")
+        ax.plot(*route[-1, [0, k]], "s", color="r", label="end")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("world x [m]")
+        ax.set_ylabel(f"world {name} [m]")
+        ax.grid(True, alpha=0.3)
+    side.set_title("route, side view (x–z)", fontsize="medium")
+    top.set_title("route, top view (x–y)", fontsize="medium")
+    side.legend(fontsize="small", loc="best")
 
 
 def plot_sweep(sw: Sweep, path: Path) -> Path:

@@ -346,6 +346,24 @@ def plan_world(
                     if dist < span:
                         s_here = s if b is path else s_end
                         refine.append((s_here - span, s_here + span, junction_step_m))
+            refine.extend(_close_run(path, other, junction_step_m))
         stations = path.stations(bend_segment_deg, refine)
         world.pieces.extend(ring_pieces(stations, facets, thickness_m, others))
     return world
+
+
+def _close_run(path: PipePath, other: PipePath, step_m: float) -> list[tuple[float, float, float]]:
+    """The refinement of ``path`` along which ``other``'s centre line runs within two radii of
+    its axis (a swept branch leaving the main pipe gradually; a T's crossing is covered by
+    its ends): one ``(s_from, s_to, step_m)`` spanning the projections of those points, widened
+    by two radii, or nothing when ``other`` meets ``path`` in a point only."""
+    near = []
+    for u in np.arange(0.0, other.length_m + step_m / 2, step_m):
+        point = other.frame_at(float(u))[0]
+        s, dist = path.project(point)
+        if dist < 2.0 * path.frame_at(s)[3]:
+            near.append(s)
+    if not near or max(near) - min(near) < step_m:
+        return []
+    span = 2.0 * max(path.frame_at(min(near))[3], path.frame_at(max(near))[3])
+    return [(min(near) - span, max(near) + span, step_m)]

@@ -129,13 +129,28 @@ class PipeSpec(Section):
 
 
 class BranchSpec(Section):
-    """``scenario.branches[i]``: a straight branch whose axis meets the main axis at ``at_m``
-    (m along the main pipe)."""
+    """``scenario.branches[i]``: a branch whose axis starts on the main axis at ``at_m`` (m
+    along the main pipe) along ``direction``: a straight of ``length_m`` (a T), or
+    ``segments`` like the main pipe's (e.g. a bend leaving the main pipe, then a straight: a
+    swept branch)."""
 
     at_m: NonNegative
     direction: Vector3 = (0.0, 0.0, 1.0)
     diameter_m: Positive
-    length_m: Positive
+    length_m: Positive | None = None
+    segments: Annotated[list[SegmentSpec], Field(min_length=1)] | None = None
+
+    @model_validator(mode="after")
+    def _one_shape(self) -> BranchSpec:
+        if (self.length_m is None) == (self.segments is None):
+            raise ValueError("expected exactly one of length_m / segments")
+        return self
+
+    def pieces(self) -> list[dict[str, dict[str, Any]]]:
+        """The branch's `PipePath.build` segments."""
+        if self.segments is None:
+            return [{"straight": {"length_m": self.length_m}}]
+        return [s.piece() for s in self.segments]
 
 
 class PreloadSpec(Section):
@@ -208,7 +223,7 @@ def parse_scenario(data: Any, name: str, source: Path | None = None) -> Scenario
                     main.frame_at(branch.at_m)[0],
                     branch.direction,
                     branch.diameter_m,
-                    [{"straight": {"length_m": branch.length_m}}],
+                    branch.pieces(),
                     name=f"branches[{i}]",
                 )
             )
