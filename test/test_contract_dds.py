@@ -49,6 +49,8 @@ SAMPLES = {
     Topics.SEA_SETPOINTS: SeaSetpoint(effort=[0.37, 0.28]).to_msg(2.0),
     Topics.ROLL_TARGET: Float64(data=1.5708),
     Topics.ROLL_COMMAND: Float64(data=-0.2),
+    Topics.ROLL_STATE: String(data="aborted: imu stale"),
+    Topics.ROUTE_PROGRESS: Diagnostic("route_follower", Level.OK, "crawling", {"k": "v"}).to_msg(),
     Topics.E_STOP: Bool(data=True),
     Topics.E_STOP_STATE: Bool(data=True),
     Topics.JOY: Joy(axes=[0.0, 0.5], buttons=[1, 0, 0]),

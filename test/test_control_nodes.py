@@ -249,7 +249,6 @@ def test_parameters_declared_with_descriptors(make, cls):
         (ModuleSyncNode, Parameter("drive.k_track", value=-1.0), "out of range"),
         (ModuleSyncNode, Parameter("slip.recover_ratio", value=0.1), "hysteresis"),
         (ModuleSyncNode, Parameter("state_timeout_s", value=0.2), "read-only"),
-        (RollAlignmentNode, Parameter("pipe_axis", value=[0.0, 0.0, 0.0]), "non-zero"),
         (RollAlignmentNode, Parameter("pipe_axis", value=[1.0, 0.0]), "3 values"),
         (SeaTorqueControllerNode, Parameter("k_p", value=-5.0), "out of range"),
         (SeaTorqueControllerNode, Parameter("setpoint_source", value="magic"), "not one of"),
@@ -305,7 +304,7 @@ WIRING = {
         },
     ),
     RollAlignmentNode: (
-        {Topics.ROLL_COMMAND},
+        {Topics.ROLL_COMMAND, Topics.ROLL_STATE},
         {Topics.IMU, Topics.ROLL_TARGET, Topics.E_STOP_STATE},
     ),
     SeaTorqueControllerNode: (
@@ -776,8 +775,9 @@ def imu(t, roll_rad):
 def test_roll_alignment_engage_publish_cancel(make):
     h = make(RollAlignmentNode, [Parameter("pipe_axis", value=[1.0, 0.0, 0.0])])
     spy = h.spy()
-    h.listen(Topics.ROLL_COMMAND)
+    h.listen(Topics.ROLL_COMMAND, Topics.ROLL_STATE)
     rates = h.received[Topics.ROLL_COMMAND]
+    assert h.spin_until(lambda: h.received[Topics.ROLL_STATE])  # the latched "idle" (depth 1)
     h.connect(Topics.IMU, Topics.ROLL_TARGET)
     h.publish(Topics.IMU, imu(h.t, 0.0))
     assert h.spin_until(lambda: len(spy.of("update")) == 1)
@@ -815,6 +815,9 @@ def test_roll_alignment_engage_publish_cancel(make):
     assert spy.of("update")[-1].result.rate_radps is None
     assert len(rates) == n  # handed back: silent
     assert not h.call(Services.ROLL_CANCEL).success
+    # the phase on the latched roll_alignment/state (what the route follower waits for)
+    phases = [m.data for m in h.received[Topics.ROLL_STATE]]
+    assert phases == ["idle", "aligning", "cancelled"]
 
 
 def test_roll_alignment_rejects_nan_target_and_bad_imu(make):

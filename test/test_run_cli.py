@@ -147,6 +147,11 @@ def test_warnings_and_errors_from_diagnostics_become_faults_once():
         (["--joy-script", "no/such/script.yaml"], "cannot read joy script"),
         (["--log", "."], "exists; a bag is never overwritten"),
         (["--sea", "off", "--backend", "can"], "simulated backends only"),
+        (["--route", "nowhere"], "unknown route 'nowhere'; shipped: bend_90"),
+        (
+            ["--route", "bend_90", "--roll-target-deg", "10"],
+            "--route: the route follower drives and rolls: not with --roll-target-deg",
+        ),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(argv, needle, capsys):

@@ -1,8 +1,8 @@
 """The one-process composition of a run (:class:`Bringup`): the bridge over the chosen
 backend and the control stack on one executor, each node from its YAML under ``config/`` with
-the plan's overrides, plus the operator (a fixed crawl command or a joy script), the recorder
-and optionally the telemetry bag. One run, one robot: a run refuses to start, or stops, when
-anything else on its ROS domain publishes on its state or command topics
+the plan's overrides, plus the operator (a fixed crawl command, a joy script or the route
+follower), the recorder and optionally the telemetry bag. One run, one robot: a run refuses to
+start, or stops, when anything else on its ROS domain publishes on its state or command topics
 (:data:`GUARDED_TOPICS`)."""
 
 from __future__ import annotations
@@ -30,6 +30,8 @@ from crawler_control.module_sync_node import ModuleSyncNode
 from crawler_control.odometry_node import OdometryNode
 from crawler_control.roll_alignment import Phase
 from crawler_control.roll_alignment_node import RollAlignmentNode
+from crawler_control.route_follower import State as RouteState
+from crawler_control.route_follower_node import RouteFollowerNode
 from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
 from crawler_control.teleop_node import TeleopNode
 from crawler_model.config import config_dir
@@ -194,13 +196,19 @@ class Bringup:
                 self.sea = controller(
                     SeaTorqueControllerNode, "sea_torque_controller", "sea_torque_controller.yaml"
                 )
+            self.route_follower = None
+            if opts.route is not None:
+                self.route_follower = controller(
+                    RouteFollowerNode, "route_follower", "route_follower.yaml"
+                )
             joy = opts.joy_script
             roll = None if opts.roll_target_deg is None else math.radians(opts.roll_target_deg)
             self.commander = self.add(
                 RunCommander(
-                    None if joy is not None else opts.speed_mps,
+                    None if joy is not None or opts.route is not None else opts.speed_mps,
                     roll,
                     self.bridge.now_s() + opts.settle_s,
+                    on_start=None if self.route_follower is None else self._start_route,
                     context=ctx,
                     parameter_overrides=sim_time,
                 )
@@ -211,7 +219,7 @@ class Bringup:
                 self.replayer = self.add(JoyReplayer(player, self.bridge.now_s(), context=ctx))
             self.monitor = (
                 ClimbMonitor(0.0)
-                if joy is not None
+                if joy is not None or opts.route is not None
                 else ClimbMonitor(opts.speed_mps, self.bridge.now_s() + opts.settle_s)
             )
             self.tracking = TorqueTracking(self.bridge.now_s() + opts.settle_s)
@@ -272,6 +280,7 @@ class Bringup:
         b = self.bridge
         states = 3 + (self.sea is not None) + (self.log is not None)
         states += self.replayer is not None or self.commander.speed_mps is not None
+        states += 2 * (self.route_follower is not None)  # the follower and the commander's start
         clocks = sum(1 for n in self.nodes if n is not b and n.get_parameter("use_sim_time").value)
 
         def subscribers(topic: str) -> int:  # the name as remapped (the clock, by --namespace)
@@ -353,6 +362,13 @@ class Bringup:
 
         timer = bridge.create_timer(0.1, _watch, clock=Clock(clock_type=ClockType.STEADY_TIME))
         bridge.on_end = _finish
+        if self.route_follower is not None:
+
+            def _route_finished() -> None:  # the route is done or failed: the run ends there
+                bridge.end_time_s = bridge.now_s()
+                _finish()
+
+            self.route_follower.on_finished = _route_finished
         wall0 = time.monotonic()
         bridge.paused = False
         try:
@@ -375,6 +391,30 @@ class Bringup:
         deadline = time.monotonic() + quiet_s
         while time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.01)
+
+    def _start_route(self) -> None:
+        ok, message = self.route_follower.start()
+        if not ok:
+            self.route_follower.get_logger().error(f"route not started: {message}")
+
+    def route_report(self) -> dict[str, Any] | None:
+        """With ``--route``: ``completed`` (the route's end reached and stopped),
+        ``segments_done``, ``end_error_m`` (|true distance along the pipe − the route's length|:
+        ground truth, for the report only), ``state``, ``error``, ``length_m`` and the
+        follower's own ``route_m`` (odometry)."""
+        if self.route_follower is None:
+            return None
+        core, route = self.route_follower.core, self.opts.route
+        axial = self.monitor.axial_m
+        return {
+            "completed": core.state is RouteState.DONE,
+            "segments_done": core.segments_done,
+            "end_error_m": round(abs(axial[-1] - route.length_m), 4) if axial else None,
+            "state": core.state.value,
+            "error": core.error,
+            "length_m": round(route.length_m, 4),
+            "route_m": round(core.route_m, 4),
+        }
 
     def roll_error_deg(self) -> float | None:
         """Roll target − measured roll about the pipe axis at the end (IMU), deg."""

@@ -52,6 +52,7 @@ class RunOptions:
     settle_s: float = 0.0
     design_mu: float | None = None  # None: run.yaml's sea_online.design_mu
     namespace: str = "/"  # every node and topic of the run under it (absolute, e.g. /robot1)
+    route: Any = None  # a crawler_model.route.Route: the route follower drives instead of --speed
 
 
 @dataclass(frozen=True)
@@ -116,6 +117,8 @@ def plan_run(opts: RunOptions, config: RunConfig | None = None) -> RunPlan:
         },
         "roll_alignment": {"pipe_axis": list(pipe.axis)},
     }
+    if opts.route is not None and opts.route.source is not None:
+        params["route_follower"] = {"route_file": str(opts.route.source)}
     if opts.sea == "on":
         clamp = {"design_mu": design_mu, "margin": online.margin}
         params["sea_torque_controller"] = {"setpoint_source": "online", **clamp}

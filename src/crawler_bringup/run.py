@@ -127,7 +127,9 @@ def _execute(
             "sea_setpoints_nm": None
             if plan.sea_setpoints_nm is None
             else [round(v, 6) for v in plan.sea_setpoints_nm],
-            "speed_cmd_mps": None if opts.joy_script is not None else opts.speed_mps,
+            "speed_cmd_mps": None
+            if opts.joy_script is not None or opts.route is not None
+            else opts.speed_mps,
             "settle_s": opts.settle_s,
             "mode": opts.mode,
             "publish_rate_hz": bridge.params["publish_rate_hz"],
@@ -141,6 +143,8 @@ def _execute(
         }
         if opts.roll_target_deg is not None:
             report["roll_error_deg"] = bringup.roll_error_deg()
+        if opts.route is not None:
+            report["route"] = bringup.route_report()
         if opts.joy_script is not None:
             report["joy_script"] = opts.joy_script.source
             report["joy_messages"] = bringup.replayer.sent
@@ -171,13 +175,26 @@ def _human(report: dict[str, Any]) -> str:
         f"({report['real_time_factor']}× real time, {report['loop_rate_hz']:.0f} Hz loop, "
         f"{report['mode']})",
         f"  climbed {report['climbed_m']:+.4f} m, mean {report['mean_speed_mps']:+.4f} m/s "
-        + (f"(commanded {commanded:+.3f})" if commanded is not None else "(joy script)")
+        + (
+            f"(commanded {commanded:+.3f})"
+            if commanded is not None
+            else "(route)"
+            if "route" in report
+            else "(joy script)"
+        )
         + f"; max slip {report['max_slip_m']:.4f} m; fell: {'YES' if report['fell'] else 'no'}",
     ]
     if report["sea_setpoints_nm"] is not None:
         j2, j3 = report["sea_setpoints_nm"]
         tracking = "n/a" if rms is None else f"{1000 * rms[0]:.2f} / {1000 * rms[1]:.2f} mNm"
         lines.append(f"  SEA setpoints J2/J3 {j2:.3f} / {j3:.3f} Nm, RMS tracking error {tracking}")
+    if "route" in report:
+        r = report["route"]
+        lines.append(
+            f"  route: {r['state']}, {r['segments_done']} segments done, end error "
+            + ("n/a" if r["end_error_m"] is None else f"{1000 * r['end_error_m']:.1f} mm")
+            + (f"; {r['error']}" if r["error"] else "")
+        )
     if "roll_error_deg" in report:
         lines.append(f"  roll error at the end: {report['roll_error_deg']}°")
     if report.get("odom_error_pct") is not None and report["odom_position_error_m"] is not None:
@@ -201,10 +218,17 @@ def _plot(path: Path, result: RunResult) -> None:
         monitor.recorder,
         path,
         f"{report['scenario']}, SEAs {report['sea']}: "
-        + (f"{commanded:+.3f} m/s commanded" if commanded is not None else "joy script")
+        + (
+            f"{commanded:+.3f} m/s commanded"
+            if commanded is not None
+            else "route"
+            if "route" in report
+            else "joy script"
+        )
         + f" ({report['backend']}, {report['mode']})",
         commanded=None if commanded is None else (monitor.speed_mps, monitor.speed_from_s),
         setpoints=result.tracking.setpoints,
+        route=monitor.route_m,
     )
 
 

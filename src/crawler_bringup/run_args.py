@@ -21,6 +21,7 @@ from crawler_bringup.plan import SEA_MODES, RunOptions
 from crawler_control.clamping import CLAMPING_SPECS
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec
+from crawler_model.route import RouteError, load_route
 from crawler_model.scenario import ScenarioError, load_scenario
 from crawler_msgs_py.backend import BACKENDS
 from crawler_sim_bridge.stdio import stdout_to_stderr
@@ -102,6 +103,13 @@ def _namespace(text: str) -> str:
     return namespace
 
 
+def _route(text: str) -> Any:
+    try:
+        return load_route(text)
+    except RouteError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``omnicrawler run`` (errors go through ``parser.error``: one line, exit 2)."""
     parser.add_argument(
@@ -137,6 +145,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=_joy_script,
         metavar="FILE",
         help="replay this joy script through teleop instead of crawling at --speed",
+    )
+    parser.add_argument(
+        "--route",
+        type=_route,
+        metavar="FILE",
+        help="follow this route (config/routes/, route_follower) instead of crawling at --speed; "
+        "the run ends when it is done",
     )
     parser.add_argument(
         "--roll-target-deg",
@@ -220,11 +235,18 @@ def options_from_args(args: argparse.Namespace) -> RunOptions:
         args.settle,
         args.design_mu,
         args.namespace,
+        route=args.route,
     )
 
 
 def check_backend_options(args: argparse.Namespace) -> None:
-    """Refuse options the chosen backend does not use (UsageError, one line)."""
+    """Refuse options the chosen backend does not use, and options that exclude each other
+    (UsageError, one line)."""
+    if args.route is not None:
+        others = (("--joy-script", args.joy_script), ("--roll-target-deg", args.roll_target_deg))
+        given = [o for o, v in others if v is not None]
+        if given:
+            raise _usage(f"--route: the route follower drives and rolls: not with {given[0]}")
     if args.can_log is not None and args.backend not in ("can", "can-emulated"):
         raise _usage("--can-log: needs --backend can or can-emulated")
     if args.backend not in SIMULATED:

@@ -20,6 +20,7 @@ lockstep run does the same thing at the same sim time on every run.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
@@ -58,8 +59,10 @@ def _pub(node: Node, topic: str) -> Any:
 
 class RunCommander(Node):
     """``cmd_body`` = (``speed_mps``, 0) from backend time ``start_s`` on, unless ``speed_mps``
-    is None; ``roll_target_rad`` (latched) when given. Call :meth:`publish_command` once the
-    subscribers are matched (it publishes at once when ``start_s`` is 0)."""
+    is None; ``roll_target_rad`` (latched) when given; ``on_start`` called once at the first
+    state stamped ``start_s`` or later (the route follower's start). Call
+    :meth:`publish_command` once the subscribers are matched (it publishes at once when
+    ``start_s`` is 0)."""
 
     def __init__(
         self,
@@ -67,11 +70,15 @@ class RunCommander(Node):
         roll_target_rad: float | None = None,
         start_s: float = 0.0,
         refresh_s: float = 0.1,
+        on_start: Callable[[], None] | None = None,
         **node_kwargs: Any,
     ) -> None:
         super().__init__("run_commander", **node_kwargs)
         self.speed_mps, self.start_s, self.refresh_s = speed_mps, start_s, refresh_s
         self._next_s = start_s
+        self._on_start = on_start
+        if on_start is not None:
+            _sub(self, Topics.JOINT_STATES, self._start_when_due)
         if speed_mps is not None:
             self._command = BodyCommand(speed_mps).to_msg()
             self._cmd_pub = _pub(self, Topics.BODY_COMMAND)
@@ -86,6 +93,11 @@ class RunCommander(Node):
         self._cmd_pub.publish(self._command)
         self._next_s = self.refresh_s
         return True
+
+    def _start_when_due(self, msg: Any) -> None:
+        if self._on_start is not None and stamp_to_s(msg.header.stamp) >= self.start_s - 1e-9:
+            start, self._on_start = self._on_start, None
+            start()
 
     def _on_state(self, msg: Any) -> None:
         if stamp_to_s(msg.header.stamp) >= self._next_s - 1e-9:
@@ -208,6 +220,7 @@ class RunRecorder(Node):
     def _on_pose(self, msg: Any) -> None:
         p = msg.pose.position
         self.odometry.add_pose(stamp_to_s(msg.header.stamp), (p.x, p.y, p.z))
+        self.monitor.add_pose(stamp_to_s(msg.header.stamp), (p.x, p.y, p.z))
 
     def _on_imu(self, msg: Any) -> None:
         o = msg.orientation

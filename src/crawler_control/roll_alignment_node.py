@@ -4,10 +4,12 @@ Thin shell around :class:`crawler_control.roll_alignment.RollAlignment`. A new t
 latched ``roll_target`` topic engages it; while aligning, every IMU sample gives one body roll
 rate on ``roll_alignment/cmd_roll`` (module_sync lets it replace the teleop roll while fresh);
 on done, cancel (service ``roll_alignment/cancel``) or abort one final 0 is published and then
-nothing, which hands the roll channel back to teleop. While the bridge's ``e_stop_state`` (the
-one e-stop latch, latched) says latched, a running alignment is aborted and new targets are
-refused (roll holds; publish the target again after the reset). The parameters are
-:data:`crawler_control.roll_alignment.ROLL_ALIGNMENT_SPECS`.
+nothing, which hands the roll channel back to teleop. The phase goes out on the latched
+``roll_alignment/state`` (``idle``, ``aligning`` on every engage, ``done``, ``cancelled``,
+``aborted: <reason>``), so that the route follower knows when a roll is done. While the
+bridge's ``e_stop_state`` (the one e-stop latch, latched) says latched, a running alignment is
+aborted and new targets are refused (roll holds; publish the target again after the reset).
+The parameters are :data:`crawler_control.roll_alignment.ROLL_ALIGNMENT_SPECS`.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
 from crawler_control.controller_node import ControllerNode
@@ -40,6 +42,7 @@ class RollAlignmentNode(ControllerNode):
         super().__init__(node_name, **node_kwargs)
         self.core = RollAlignment(self.config)
         self._pub = self.publisher(Topics.ROLL_COMMAND)
+        self._state_pub = self.publisher(Topics.ROLL_STATE)
         self.e_stop = False
         self.subscribe(
             {
@@ -50,6 +53,7 @@ class RollAlignmentNode(ControllerNode):
         )
         self.create_service(Trigger, Services.ROLL_CANCEL, self._on_cancel)
         self._reported = Phase.IDLE
+        self._state_pub.publish(String(data=Phase.IDLE.value))
         self.start_watchdog(self.config.imu_timeout_s / 2.0, self._emit)
 
     def parameter_specs(self) -> Sequence[ParamSpec]:
@@ -97,6 +101,8 @@ class RollAlignmentNode(ControllerNode):
             self.reject(Topics.ROLL_TARGET, str(exc))
             return
         self.get_logger().info(f"aligning roll to {math.degrees(self.core.target_rad):.1f}°")
+        self._reported = Phase.ALIGNING
+        self._state_pub.publish(String(data=Phase.ALIGNING.value))
 
     def _on_imu(self, msg: Any) -> None:
         imu = self.accept(Topics.IMU, lambda: ImuState.from_msg(msg))
@@ -117,6 +123,8 @@ class RollAlignmentNode(ControllerNode):
             self._pub.publish(Float64(data=float(out.rate_radps)))
         if out.phase is not self._reported:
             self._reported = out.phase
+            reason = f": {out.reason}" if out.phase is Phase.ABORTED else ""
+            self._state_pub.publish(String(data=out.phase.value + reason))
             if out.phase is Phase.ABORTED:
                 self.get_logger().warning(f"roll alignment aborted: {out.reason}")
             elif out.phase is Phase.DONE:

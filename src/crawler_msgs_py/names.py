@@ -46,6 +46,11 @@ class Topics:
     #: Body roll rate from roll_alignment while engaged; module_sync lets it replace the roll of
     #: cmd_body while it is fresh (see docs/control.md, "Arbitration").
     ROLL_COMMAND = "roll_alignment/cmd_roll"
+    #: roll_alignment's phase (idle / aligning / done / cancelled / aborted[: reason]), latched.
+    ROLL_STATE = "roll_alignment/state"
+    #: The route follower's progress (diagnostic_msgs/DiagnosticStatus: state, segment,
+    #: distance along the route as key/values), latched.
+    ROUTE_PROGRESS = "route_follower/progress"
     #: Requests to latch the e-stop (true; anyone may). false is no request: it never clears.
     E_STOP = "e_stop"
     #: The bridge's e-stop latch (the one authority), latched: what every node follows.
@@ -61,6 +66,9 @@ class Topics:
     #: tf2_msgs/TFMessage: the odometry's odom → base_link, only where tf2_msgs is installed
     #: (so not in crawler_msgs_py.topics.TOPICS).
     TF = "/tf"
+    #: visualization_msgs/MarkerArray, latched: the simulated pipe in ``odom`` for RViz (the
+    #: simulated backends only; not in crawler_msgs_py.topics.TOPICS, no controller uses it).
+    PIPE_MARKERS = "pipe_markers"
 
 
 class Services:
@@ -72,6 +80,9 @@ class Services:
     E_STOP = "e_stop"  # latch the e-stop (anyone; the name may be empty)
     RESET_E_STOP = "reset_e_stop"  # the only way to clear a latched e-stop (the name is required)
     ROLL_CANCEL = "roll_alignment/cancel"  # std_srvs/Trigger
+    ROUTE_START = "route_follower/start"  # std_srvs/Trigger: start (or resume) the route
+    ROUTE_PAUSE = "route_follower/pause"  # std_srvs/Trigger: hold; start resumes
+    ROUTE_CANCEL = "route_follower/cancel"  # std_srvs/Trigger: give the route up and hold
     SNAPSHOT = "snapshot"  # std_srvs/Trigger: render the sim scene to PNG (message = path)
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
@@ -40,6 +40,8 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec(Topics.SEA_SETPOINTS, JointState, qos.LATCHED),
         TopicSpec(Topics.ROLL_TARGET, Float64, qos.LATCHED),
         TopicSpec(Topics.ROLL_COMMAND, Float64, qos.COMMAND),
+        TopicSpec(Topics.ROLL_STATE, String, qos.LATCHED),
+        TopicSpec(Topics.ROUTE_PROGRESS, DiagnosticStatus, qos.LATCHED),
         TopicSpec(Topics.E_STOP, Bool, qos.LATCHED),
         TopicSpec(Topics.E_STOP_STATE, Bool, qos.LATCHED),
         TopicSpec(Topics.JOY, Joy, qos.SENSOR),
