@@ -1,7 +1,7 @@
 # roll_alignment: roll_target + imu -> roll_alignment/cmd_roll (body roll rate while engaged).
 /**/roll_alignment:
   ros__parameters:
-    pipe_axis: [0.0, 0.0, 1.0]    # world direction of the pipe, toward the robot's front
+    pipe_axis: [0.0, 0.0, 0.0]    # world direction of the pipe, toward the front; 0: measured (base_link x at each start)
     k_p: 1.5                      # 1/s
     k_i: 0.3                      # 1/s^2, only within integral_zone_rad
     integral_zone_rad: 0.0873     # 5 deg

@@ -107,6 +107,16 @@ def test_alignment_within_spec(axis, start_deg, target_deg, tau_s, stiction):
     assert published[-1] == 0.0  # a final zero hands the roll channel back
 
 
+@pytest.mark.parametrize("axis", [VERTICAL, HORIZONTAL, (0.7071, 0.0, 0.7071)])
+def test_the_default_measures_the_axis_in_any_pipe(axis):
+    """pipe_axis all zero (the YAML's): base_link's x at the start of the alignment is the axis,
+    so a node started by hand aligns in a horizontal or inclined pipe as in a vertical one."""
+    plant = RollPlant(axis, math.radians(10.0))
+    core, _, _ = align(plant, math.radians(90.0), config=DEFAULT)
+    assert core.phase is Phase.DONE, core.reason
+    assert abs(math.degrees(wrap_angle(plant.roll - math.radians(90.0)))) <= 2.0
+
+
 def test_robot_facing_down_the_axis_flips_output_sign():
     plant = RollPlant(HORIZONTAL, 0.0, backwards=True)
     core, _, published = align(plant, math.radians(60.0))
@@ -215,7 +225,7 @@ def test_re_engage_restarts():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"pipe_axis": (0.0, 0.0, 0.0)}, "non-zero"),
+        ({"pipe_axis": (1.0, 0.0)}, "3-vector"),
         ({"max_rate_radps": 0.0}, "max_rate_radps"),
         ({"timeout_s": -1.0}, "timeout_s"),
     ],
@@ -252,7 +262,8 @@ def test_timeout_counts_from_first_imu_sample():
 
 
 def test_from_params_defaults_and_refusals():
-    assert DEFAULT.pipe_axis == VERTICAL and DEFAULT.tolerance_rad == 0.01745
+    assert DEFAULT.pipe_axis == (0.0, 0.0, 0.0) and DEFAULT.axis is None  # measured
+    assert DEFAULT.tolerance_rad == 0.01745
     assert RollAlignmentConfig.from_params({"pipe_axis": [1, 0, 0]}).pipe_axis == HORIZONTAL
     with pytest.raises(ValueError, match="3 values"):
         RollAlignmentConfig.from_params({"pipe_axis": [1.0, 0.0]})

@@ -39,8 +39,9 @@ from crawler_msgs_py.messages import ImuState, roll_about_axis
 ROLL_ALIGNMENT_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec(
         "pipe_axis",
-        [0.0, 0.0, 1.0],
-        "pipe axis in world, pointing toward the robot's front (normalised; not all zero)",
+        [0.0, 0.0, 0.0],
+        "pipe axis in world, toward the robot's front (normalised); all zero: measured, "
+        "base_link's x axis (IMU) at the first sample of each alignment",
         -1.0,
         1.0,
     ),
@@ -98,10 +99,10 @@ class Phase(Enum):
 
 @dataclass(frozen=True)
 class RollAlignmentConfig:
-    """Gains (1/s, 1/s²), limits (rad, rad/s, rad/s², s) and the pipe axis (unit vector in
-    ``world``, pointing toward the robot's front); the fields are the parameters of
-    :data:`ROLL_ALIGNMENT_SPECS`. Build it with :meth:`from_params`. Raises ValueError for a
-    zero axis or a non-positive limit."""
+    """Gains (1/s, 1/s²), limits (rad, rad/s, rad/s², s) and the pipe axis (a vector in
+    ``world``, toward the robot's front; zero: measured per alignment); the fields are the
+    parameters of :data:`ROLL_ALIGNMENT_SPECS`. Build it with :meth:`from_params`. Raises
+    ValueError for a non-positive limit."""
 
     pipe_axis: tuple[float, float, float]
     k_p: float
@@ -128,17 +129,19 @@ class RollAlignmentConfig:
         return from_fields(cls, v)
 
     def __post_init__(self) -> None:
-        if len(self.pipe_axis) != 3 or np.linalg.norm(self.pipe_axis) < 1e-9:
-            raise ValueError(f"pipe_axis must be a non-zero 3-vector, got {self.pipe_axis}")
+        if len(self.pipe_axis) != 3:
+            raise ValueError(f"pipe_axis must be a 3-vector, got {self.pipe_axis}")
         positive = ("max_rate_radps", "max_accel_radps2", "tolerance_rad", "imu_timeout_s")
         for name in (*positive, "timeout_s"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0")
 
     @property
-    def axis(self) -> np.ndarray:
+    def axis(self) -> np.ndarray | None:
+        """The configured pipe axis (unit), or None: measured per alignment."""
         a = np.asarray(self.pipe_axis, dtype=float)
-        return a / np.linalg.norm(a)
+        norm = np.linalg.norm(a)
+        return None if norm < 1e-9 else a / norm
 
 
 @dataclass(frozen=True)
@@ -169,6 +172,7 @@ class RollAlignment:
         self._last_stamp: float | None = None
         self._final_zero = False
         self._error: float | None = None
+        self._axis: np.ndarray | None = None  # the axis of this alignment (world, unit)
 
     @property
     def error_rad(self) -> float | None:
@@ -190,6 +194,7 @@ class RollAlignment:
         self._last_stamp = None
         self._final_zero = False
         self._error = None
+        self._axis = None
 
     def clock_reset(self) -> None:
         """The clock went back (a restarted simulation): an alignment under way starts again
@@ -215,8 +220,11 @@ class RollAlignment:
 
     def measure(self, imu: ImuState) -> tuple[float, float, float]:
         """(roll about the pipe axis rad, its rate rad/s, sign of body x along the axis)."""
-        axis = self.config.axis
         rot = Rotation.from_quat(imu.orientation)
+        if self._axis is None:  # the measured axis: base_link x when the alignment starts
+            configured = self.config.axis
+            self._axis = rot.apply([1.0, 0.0, 0.0]) if configured is None else configured
+        axis = self._axis
         rate = float(rot.apply(imu.angular_velocity) @ axis)  # Imu angular velocity: body frame
         along = float(rot.apply([1.0, 0.0, 0.0]) @ axis)
         return roll_about_axis(imu.orientation, axis), rate, along
