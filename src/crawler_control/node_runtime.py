@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -63,6 +64,9 @@ def spin_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None) -
         if not _shut_down_within(_SHUTDOWN_RACE_S):
             raise
     finally:
+        # Ctrl-C in a terminal reaches a launched node twice (the terminal's process group and
+        # launch forwarding it); the second must not cut the safe state and teardown short.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         getattr(node, "shutdown", lambda: None)()
         node.destroy_node()
         rclpy.try_shutdown()
