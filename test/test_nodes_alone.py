@@ -91,7 +91,12 @@ def test_nodes_on_their_yamls_alone_hold_and_align_in_any_pipe(ros_context, scen
         bridge.paused = False
         run_to(2.0)
         assert abs(axial[-1] - axial[0]) < 2e-3 and np.ptp(axial) < 2e-3  # held at rest
+        bridge.paused = True  # sim time waits until the target has arrived (no race with DDS)
         target.publish(Float64(data=0.5))
+        deadline = time.monotonic() + 10.0
+        while roll.core.phase is not Phase.ALIGNING and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)
+        bridge.paused = False
         run_to(6.0)
         assert roll.core.phase is Phase.DONE, roll.core.reason
         assert abs(math.degrees(roll.core.error_rad)) < 2.0
