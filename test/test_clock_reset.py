@@ -18,7 +18,7 @@ from crawler_control.teleop_node import TeleopNode
 from crawler_model.config import RobotParams
 from crawler_msgs_py.messages import BodyCommand, ImuState, RobotState, SeaSetpoint
 from crawler_msgs_py.names import Topics
-from test_control_nodes import SIM_TIME, Harness, joint_state, joy
+from test_control_nodes import joint_state, joy, make  # noqa: F401 (a fixture)
 
 ROBOT = RobotParams.from_yaml()
 LEVEL = np.array([0.0, 0.0, 0.0, 1.0])
@@ -32,18 +32,15 @@ NODES = [TeleopNode, ModuleSyncNode, RollAlignmentNode, SeaTorqueControllerNode,
 
 
 @pytest.fixture
-def make(ros_context):
-    made = []
+def started(make):  # noqa: F811 (the fixture imported above)
+    """``make`` of test_control_nodes (a node on sim time with a probe), its clock at 5 s."""
 
     def build(cls):
-        harness = Harness(ros_context, cls(context=ros_context, parameter_overrides=SIM_TIME))
+        harness = make(cls)
         harness.set_time(5.0)
-        made.append(harness)
         return harness
 
-    yield build
-    for h in made:
-        h.close()
+    return build
 
 
 # -- the cores ----------------------------------------------------------------------------------
@@ -95,16 +92,16 @@ def test_an_alignment_under_way_starts_again_after_a_reset():
 
 
 @pytest.mark.parametrize("cls", NODES)
-def test_every_node_notices_the_clock_going_back(make, cls):
-    h = make(cls)
+def test_every_node_notices_the_clock_going_back(started, cls):
+    h = started(cls)
     h.set_time(6.0)  # forward: no reset
     assert h.node.clock_resets == 0
     h.set_time(0.5)
     assert h.spin_until(lambda: h.node.clock_resets == 1)
 
 
-def test_teleop_takes_joy_again_after_the_simulation_restarted(make):
-    h = make(TeleopNode)
+def test_teleop_takes_joy_again_after_the_simulation_restarted(started):
+    h = started(TeleopNode)
     h.listen(Topics.BODY_COMMAND)
     cmds = h.received[Topics.BODY_COMMAND]
     h.connect(Topics.JOY)
@@ -116,8 +113,8 @@ def test_teleop_takes_joy_again_after_the_simulation_restarted(make):
     assert BodyCommand.from_msg(cmds[-1]).crawl_speed_mps > 0.0
 
 
-def test_module_sync_answers_again_after_the_simulation_restarted(make):
-    h = make(ModuleSyncNode)
+def test_module_sync_answers_again_after_the_simulation_restarted(started):
+    h = started(ModuleSyncNode)
     h.listen(Topics.MODULE_COMMANDS)
     out = h.received[Topics.MODULE_COMMANDS]
     h.connect(Topics.JOINT_STATES)

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from commands import executable
+from commands import executable, interrupt
 
 pytestmark = [pytest.mark.ros, pytest.mark.multiprocess]
 
@@ -21,18 +21,11 @@ def test_a_node_exits_cleanly_on_two_sigints(gap_s):
         env=dict(os.environ),  # conftest: loopback discovery and this run's ROS_DOMAIN_ID
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
-        text=True,
     )
-    try:
-        time.sleep(3.0)  # imported, built and spinning (about 1 s here)
-        assert child.poll() is None
-        child.send_signal(signal.SIGINT)
-        time.sleep(gap_s)
-        child.send_signal(signal.SIGINT)
-        _out, err = child.communicate(timeout=20.0)
-    finally:
-        if child.poll() is None:
-            child.kill()
-            child.communicate()
-    assert child.returncode == 0, err[-800:]
-    assert "Traceback" not in err, err[-800:]
+    time.sleep(3.0)  # imported, built and spinning (about 1 s here)
+    assert child.poll() is None
+    child.send_signal(signal.SIGINT)
+    time.sleep(gap_s)
+    _out, err = interrupt(child)  # the second SIGINT, then reaped (killed if it hangs)
+    assert child.returncode == 0, err[-800:].decode()
+    assert b"Traceback" not in err, err[-800:].decode()
