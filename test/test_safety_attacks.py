@@ -18,21 +18,18 @@ import pytest
 import rclpy
 from diagnostic_msgs.srv import AddDiagnostics
 from geometry_msgs.msg import Twist
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool
 
-from crawler_bridge.node import BridgeNode
 from crawler_bringup.compose import Bringup
 from crawler_bringup.joy_script import load_joy_script
 from crawler_bringup.plan import RunOptions, plan_run
-from crawler_control.module_sync_node import ModuleSyncNode
-from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
 from crawler_control.teleop_node import TeleopNode
 from crawler_model.config import config_dir
-from crawler_msgs_py.messages import ContactTruth, Level
+from crawler_msgs_py.messages import Level
 from crawler_msgs_py.names import Services, Topics
 from crawler_msgs_py.topics import TOPICS
+from node_stack import Stack
 
 pytestmark = pytest.mark.ros
 
@@ -101,87 +98,6 @@ def test_a_rogue_clear_a_restarted_teleop_and_a_rogue_cmd_body_leave_the_robot_h
         assert safety.level is Level.OK and safety.values["cleared_by"] == "test operator"
     finally:
         bringup.close()
-
-
-class Stack:
-    """The bridge (sim, vertical_glossy) and the controllers that command it, each started on
-    its own as separate processes would be (the controllers on their YAMLs alone: no SEA
-    setpoint from anyone), in one executor; the axial position from ground truth."""
-
-    def __init__(self, context):
-        self.context = context
-        self.executor = SingleThreadedExecutor(context=context)
-        self.nodes = []
-        self.bridge = None
-        self.axial = []  # (backend time s, axial m)
-        probe = self.add(rclpy.create_node("probe", context=context))
-        spec = TOPICS[Topics.GROUND_TRUTH_CONTACTS]
-        probe.create_subscription(spec.msg_type, spec.name, self._on_contacts, spec.qos)
-
-    def _on_contacts(self, msg):
-        self.axial.append((self.bridge.now_s(), ContactTruth.from_msg(msg).axial_position_m))
-
-    def add(self, node):
-        self.nodes.append(node)
-        self.executor.add_node(node)
-        return node
-
-    def start_bridge(self, **extra):
-        params = {
-            "scenario": "vertical_glossy",
-            "physics_hz": RATE["physics_hz"],
-            "publish_rate_hz": RATE["rate_hz"],
-            "real_time_factor": 1.0,  # free-running, as the bridge runs on its own
-            **extra,
-        }
-        self.bridge = self.add(
-            BridgeNode(
-                context=self.context,
-                parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
-                paused=True,
-            )
-        )
-
-    def start_controllers(self):
-        for cls, name in (
-            (ModuleSyncNode, "module_sync"),
-            (SeaTorqueControllerNode, "sea_torque_controller"),
-        ):
-            args = ["--ros-args", "--params-file", str(config_dir() / f"{name}.yaml")]
-            self.add(
-                cls(
-                    context=self.context,
-                    cli_args=args,
-                    parameter_overrides=[Parameter("use_sim_time", value=True)],
-                )
-            )
-
-    def spin(self, wall_s):
-        end = time.monotonic() + wall_s
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def run_to(self, t_s):
-        self.bridge.end_time_s = t_s
-        self.bridge.paused = False
-        deadline = time.monotonic() + 60.0 + 10.0 * t_s
-        while self.bridge.now_s() < t_s - 1e-9:
-            assert time.monotonic() < deadline, "the bridge did not reach the end"
-            self.executor.spin_once(timeout_sec=0.01)
-        self.spin(0.05)
-
-    def x(self):
-        return np.array([p[0] for p in self.axial]), np.array([p[1] for p in self.axial])
-
-    def safety(self):
-        return next(d for d in self.bridge.diagnostics() if d.name.endswith("safety"))
-
-    def close(self):
-        if self.bridge is not None:
-            self.bridge.shutdown()
-        self.executor.shutdown()
-        for node in self.nodes:
-            node.destroy_node()
 
 
 @pytest.fixture
