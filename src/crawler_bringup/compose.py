@@ -22,6 +22,7 @@ from rclpy.task import Future
 
 from crawler_bridge.node import BridgeNode
 from crawler_bringup.joy_script import JoyPlayer
+from crawler_bringup.launch_args import clock_remappings
 from crawler_bringup.monitor import ClimbMonitor, TorqueTracking
 from crawler_bringup.plan import RunOptions, RunPlan
 from crawler_bringup.run_nodes import JoyReplayer, RunCommander, RunRecorder
@@ -94,7 +95,8 @@ def namespace_arguments(namespace: str) -> list[str]:
     and a node's time source follows the same remapping)."""
     if namespace == "/":
         return []
-    return ["--ros-args", "-r", f"__ns:={namespace}", "-r", f"{Topics.CLOCK}:={namespace}/clock"]
+    rules = [("__ns", namespace), *clock_remappings(namespace.strip("/"))]
+    return ["--ros-args", *(arg for name, to in rules for arg in ("-r", f"{name}:={to}"))]
 
 
 class DomainConflictError(RuntimeError):
