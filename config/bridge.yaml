@@ -6,7 +6,8 @@
     backend: sim                    # sim (pybullet) | can (the robot's bus) | can-emulated (emulated boards + pybullet)
     # --- bridge loop (crawler_bridge.node) ---
     mode: free_run                  # free_run (at real_time_factor) | lockstep (wait for answers)
-    publish_rate_hz: 1000.0         # state published once per cycle; each cycle = 1/rate of backend time
+    # publish_rate_hz: robot.yaml control_rates.sea_hz (200 Hz, the boards' SEA loop): the state
+    # is published once per cycle, each cycle = 1/rate of backend time; not repeated here
     real_time_factor: 1.0           # sim time per wall time when free-running; 0 = as fast as possible
     command_timeout_s: 0.2          # watchdog: a command stream silent this long (backend time) holds its last command
     lockstep_topics: [module_commands]   # streams that must answer each state (+ sea_commands)

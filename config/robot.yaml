@@ -63,6 +63,15 @@ robot:
     deflection_limit_rad: 1.0             # spring travel; beyond it the sim reports a fault
     encoder_counts_per_motor_rev: 12
     torque_constant_nm_per_a: 4.41        # at the output: the drive's 1.33 Nm/A x 986.41/297.92
+  control_rates:
+    # The control schedule of the CAN boards (docs/can_protocol.md) and of the host on every
+    # backend, the one place of these rates: the DBC's cycle times must match them (the CAN
+    # backend refuses to start otherwise) and the bridge publishes the state at sea_hz (its
+    # publish_rate_hz default), so the controllers run at sea_hz in sim as on the robot. The
+    # sim's physics steps at its own physics_hz underneath.
+    sea_hz: 200.0                         # SEA torque loop: SeaCmd, SEA motor and J2/J3 encoders (5 ms)
+    drive_hz: 100.0                       # drives, roll, J1/J4 encoders, IMU (10 ms, ODrive's encoder rate)
+    heartbeat_hz: 10.0                    # heartbeats and the e-stop frame (100 ms)
 simulation:
   # Physics settings of the pybullet backend (crawler_sim_bridge).
   yoke_mass_kg: 0.005          # non-rolling carrier of each module (roll coupler), out of module.mass_kg

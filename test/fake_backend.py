@@ -221,6 +221,10 @@ class BridgeRig:
         self._made: list[tuple[Any, Probe, Any]] = []
 
     def make(self, backend: Any, **params: Any) -> tuple[Any, Probe, Any]:
+        """The tests' figures are in cycles of 1 ms: ``publish_rate_hz`` 1 kHz unless given
+        (None: the bridge's own default)."""
+        params.setdefault("publish_rate_hz", 1000.0)
+        params = {k: v for k, v in params.items() if v is not None}
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
 

@@ -610,18 +610,32 @@ def test_runtime_parameters_are_validated(rig):
 
 
 def _bridge_specs():
-    from crawler_bridge.params import BACKEND_SPEC, BRIDGE_SPECS
+    from crawler_bridge.params import BACKEND_SPEC, bridge_specs
     from crawler_hw_bridge.config import CAN_SPECS
+    from crawler_model.config import load_robot_file
     from crawler_sim_bridge.plugin import SIM_SPECS
 
-    return (BACKEND_SPEC, *BRIDGE_SPECS, *SIM_SPECS, *CAN_SPECS)
+    return (BACKEND_SPEC, *bridge_specs(load_robot_file().robot), *SIM_SPECS, *CAN_SPECS)
 
 
-def test_yaml_holds_every_parameter_at_its_default():
+def test_yaml_holds_every_parameter_at_its_default_but_the_rate_of_robot_yaml():
     from crawler_model.config import node_parameters
 
     values = node_parameters("bridge.yaml", "bridge")
-    assert values == {s.name: s.default for s in _bridge_specs()}
+    defaults = {s.name: s.default for s in _bridge_specs()}
+    assert defaults.pop("publish_rate_hz") == 200.0  # robot.yaml control_rates.sea_hz
+    assert values == defaults
+
+
+def test_the_state_rate_defaults_to_the_sea_loop_rate_of_robot_yaml(rig):
+    from crawler_model.config import load_robot_file
+
+    backend = FakeBackend()
+    bridge, _probe, executor = rig(backend, real_time_factor=0.0, publish_rate_hz=None)
+    sea_hz = load_robot_file().robot.control_rates.sea_hz
+    assert bridge.params["publish_rate_hz"] == sea_hz == 200.0
+    run_to(bridge, executor, 0.05)
+    assert backend.advances == [pytest.approx(0.005)] * 10  # cycles of 5 ms
 
 
 def test_interfaces_doc_lists_every_parameter():

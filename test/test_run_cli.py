@@ -241,7 +241,8 @@ def test_run_sigint_ends_early_with_a_summary_and_exit_130_and_a_closed_bag(tmp_
         counts = {c.topic: c.msgcount for c in reader.connections if c.msgcount}
         assert sum(1 for _ in reader.messages()) == sum(counts.values())
     assert counts == report["log_messages"]
-    assert counts["joint_states"] >= round(report["sim_time_s"] * 1000)
+    assert report["publish_rate_hz"] == 200.0  # the default: robot.yaml control_rates.sea_hz
+    assert counts["joint_states"] >= round(report["sim_time_s"] * report["publish_rate_hz"])
 
 
 @pytest.mark.ros
@@ -276,7 +277,7 @@ def test_lockstep_runs_are_deterministic():
     first, second = execute(opts), execute(opts)
     assert first.completed and second.completed
     assert first.report["lockstep_stalls"] == second.report["lockstep_stalls"] == 0
-    assert len(first.monitor.t_s) == len(second.monitor.t_s) == 301  # every state recorded
+    assert len(first.monitor.t_s) == len(second.monitor.t_s) == 61  # every state: 0.3 s at 200 Hz
     assert first.monitor.axial_m == second.monitor.axial_m  # bit for bit
     assert first.monitor.axial_m[-1] > 0.01
 

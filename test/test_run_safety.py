@@ -168,7 +168,7 @@ def _finish(child, timeout_s=120.0):
 @pytest.mark.multiprocess
 @pytest.mark.parametrize("head_start_s", [2.5, 0.0])  # one run stepping, or both starting
 def test_two_runs_on_one_domain_never_both_succeed_silently(head_start_s):
-    args = ["--duration", "4", "--json", *RUN_240]
+    args = ["--duration", "10", "--json", *RUN_240]  # long enough to be stepping at the second
     first = _run(args)
     time.sleep(head_start_s)
     second = _run(args)

@@ -31,7 +31,7 @@ from std_msgs.msg import String
 
 from crawler_bridge.diagnostics import BridgeDiagnostics
 from crawler_bridge.logic import CommandGate, Decision, Lockstep, Pacer
-from crawler_bridge.params import BACKEND_SPEC, BRIDGE_SPECS
+from crawler_bridge.params import BACKEND_SPEC, bridge_specs
 from crawler_bridge.publishers import BridgePublishers
 from crawler_bridge.registry import BackendFactory, load_plugin, registered_backends
 from crawler_bridge.safety import CommandLimits, measured_hold
@@ -107,7 +107,8 @@ class BridgeNode(Node):
             plugin = load_plugin(name)
             backend, specs = plugin.make, specs + plugin.specs
             self._detach = plugin.attach(self)
-        self.params: dict[str, Any] = declare(self, BRIDGE_SPECS + specs, self._on_params)
+        robot = load_robot_file().robot
+        self.params: dict[str, Any] = declare(self, bridge_specs(robot) + specs, self._on_params)
         self.backend = backend if isinstance(backend, Backend) else backend(self.params)
         self._dt_s = 1.0 / self.params["publish_rate_hz"]
         self._pacer = Pacer(self.params["real_time_factor"])
@@ -135,7 +136,7 @@ class BridgeNode(Node):
         self._health = BridgeDiagnostics(time.monotonic(), self.backend.now_s())
         self._publish_description()
         sample = self.backend.read()
-        limits = CommandLimits.from_robot(load_robot_file().robot)
+        limits = CommandLimits.from_robot(robot)
         idle = self.backend.initial_command() or measured_hold(sample.state, limits)
         self._gate = CommandGate(
             self.params["command_timeout_s"],

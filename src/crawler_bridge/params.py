@@ -4,13 +4,14 @@ the robot (:data:`BACKEND_SPEC`); docs/interfaces.md, "Node: bridge"."""
 from __future__ import annotations
 
 from crawler_bridge.logic import STREAMS
+from crawler_model.config import RobotSpec
 from crawler_model.params import ParamSpec
 from crawler_msgs_py.backend import BACKENDS
 from crawler_msgs_py.names import Topics
 
 MODES = ("free_run", "lockstep")
 
-#: Parameters of every bridge.
+#: Parameters of every bridge but ``publish_rate_hz`` (see `bridge_specs`).
 BRIDGE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec(
         "mode",
@@ -18,14 +19,6 @@ BRIDGE_SPECS: tuple[ParamSpec, ...] = (
         "free_run: step at real_time_factor; lockstep: step when the controllers have answered "
         "the last state (lockstep_topics), or after lockstep_timeout_s",
         choices=MODES,
-    ),
-    ParamSpec(
-        "publish_rate_hz",
-        1000.0,
-        "state publish rate, Hz; each cycle advances the backend by 1/publish_rate_hz s",
-        lo=1.0,
-        hi=5000.0,
-        read_only=True,
     ),
     ParamSpec(
         "real_time_factor",
@@ -87,3 +80,19 @@ BACKEND_SPEC = ParamSpec(
     read_only=True,
     choices=BACKENDS,
 )
+
+
+def bridge_specs(robot: RobotSpec) -> tuple[ParamSpec, ...]:
+    """Every bridge's parameters for ``robot``: `BRIDGE_SPECS` and ``publish_rate_hz``, whose
+    default is the robot's SEA loop rate (``robot.yaml`` ``control_rates.sea_hz``), so that the
+    controllers run at the boards' rate on every backend."""
+    rate = ParamSpec(
+        "publish_rate_hz",
+        robot.control_rates.sea_hz,
+        "state publish rate, Hz (default: robot.yaml control_rates.sea_hz, the boards' SEA "
+        "loop); each cycle advances the backend by 1/publish_rate_hz s",
+        lo=1.0,
+        hi=5000.0,
+        read_only=True,
+    )
+    return (BRIDGE_SPECS[0], rate, *BRIDGE_SPECS[1:])

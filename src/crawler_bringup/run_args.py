@@ -12,14 +12,14 @@ from typing import Any
 
 from rclpy.validate_namespace import InvalidNamespaceException, validate_namespace
 
-from crawler_bridge.params import BRIDGE_SPECS
+from crawler_bridge.params import BRIDGE_SPECS, bridge_specs
 from crawler_bridge.registry import load_plugin
 from crawler_bringup.arguments import PLOT_SUFFIXES, new_directory, number, output_file
 from crawler_bringup.errors import UsageError
 from crawler_bringup.joy_script import JoyScriptError, load_joy_script
 from crawler_bringup.plan import SEA_MODES, RunOptions
 from crawler_control.clamping import CLAMPING_SPECS
-from crawler_model.config import RobotParams
+from crawler_model.config import RobotParams, load_robot_file
 from crawler_model.params import ParamSpec
 from crawler_model.route import RouteError, load_route
 from crawler_model.scenario import ScenarioError, load_scenario
@@ -76,6 +76,12 @@ def _speed(text: str) -> float:
     robot = RobotParams.from_yaml()
     top = round(robot.drive_no_load_speed_radps * robot.sprocket_radius_m, 6)
     return number(-top, top, "m/s (the drives' no-load speed)")(text)
+
+
+def _rate(text: str) -> float:
+    """A state publish rate within the bridge's range, Hz."""
+    spec = _spec(bridge_specs(load_robot_file().robot), "publish_rate_hz")
+    return _spec_range(spec, "Hz")(text)
 
 
 _rtf_range = _spec_range(_spec(BRIDGE_SPECS, "real_time_factor"), "(or max)")
@@ -170,8 +176,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--rate",
-        type=_spec_range(_spec(BRIDGE_SPECS, "publish_rate_hz"), "Hz"),
-        help="state publish / control rate, Hz (bridge default)",
+        type=_rate,
+        help="state publish / control rate, Hz (the bridge's default: robot.yaml "
+        "control_rates.sea_hz)",
     )
     parser.add_argument(
         "--physics-hz", type=_sim_range("physics_hz", "Hz"), help="physics rate, Hz (sim)"

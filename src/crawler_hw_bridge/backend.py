@@ -67,6 +67,7 @@ from crawler_hw_bridge.host_status import (
     protocol_diagnostic,
     safety_diagnostic,
 )
+from crawler_hw_bridge.schedule import check_schedule
 from crawler_hw_bridge.wiring import (
     BOARDS,
     command_signals,
@@ -137,6 +138,7 @@ class CanBackend(Backend):
             raise CanInitError(f"DBC lacks board(s) {missing}")
         if robot is None:
             robot = load_robot_file().robot
+        check_schedule(codec, robot.control_rates)
         if spring_model is None:
             k_deg = robot.springs.stiffness_nm_per_deg
             spring_model = (

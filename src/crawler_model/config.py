@@ -205,6 +205,14 @@ class SeaSpec(GearmotorSpec):
     deflection_limit_rad: Positive
 
 
+class ControlRatesSpec(Section):
+    """``robot.control_rates``: the control schedule of the boards and the host, Hz."""
+
+    sea_hz: Positive
+    drive_hz: Positive
+    heartbeat_hz: Positive
+
+
 class RobotSpec(Section):
     """``robot``: the robot description."""
 
@@ -217,6 +225,7 @@ class RobotSpec(Section):
     springs: SpringsSpec
     roll: VelocityLoopSpec
     sea: SeaSpec
+    control_rates: ControlRatesSpec
 
     @model_validator(mode="after")
     def _range_increases(self) -> RobotSpec:
