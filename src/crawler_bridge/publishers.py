@@ -6,21 +6,31 @@ from __future__ import annotations
 from typing import Any
 
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
 
 from crawler_msgs_py.backend import BackendSample
 from crawler_msgs_py.messages import s_to_stamp
 from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS
 
+#: The topics `BridgePublishers.publish_sample` publishes, each from one message it reuses.
+_SAMPLE_TOPICS = (
+    Topics.CLOCK,
+    Topics.JOINT_STATES,
+    Topics.IMU,
+    Topics.GROUND_TRUTH_POSE,
+    Topics.GROUND_TRUTH_CONTACTS,
+)
+
 
 class BridgePublishers:
     """Publishers of ``node`` on the contract topics (name, type and QoS from `TOPICS`), each
-    created on its first use unless `create` made it earlier."""
+    created on its first use unless `create` made it earlier. `publish_sample` fills one message
+    per topic in place, cycle after cycle (``publish`` serialises it before it returns)."""
 
     def __init__(self, node: Node) -> None:
         self._node = node
         self._pubs: dict[str, Any] = {}
+        self._msgs: dict[str, Any] = {topic: TOPICS[topic].msg_type() for topic in _SAMPLE_TOPICS}
 
     def _publisher(self, topic: str) -> Any:
         pub = self._pubs.get(topic)
@@ -61,12 +71,17 @@ class BridgePublishers:
     def publish_sample(self, sample: BackendSample, clock_s: float | None) -> None:
         """``/clock`` at ``clock_s`` (backend time, s; None: not published), ``joint_states``
         and the optional topics ``sample`` carries."""
+        msgs = self._msgs
         if clock_s is not None:
-            self.publish(Topics.CLOCK, ClockMsg(clock=s_to_stamp(clock_s)))
-        self.publish(Topics.JOINT_STATES, sample.state.to_msg())
-        if sample.imu is not None:
-            self.publish(Topics.IMU, sample.imu.to_msg())
-        if sample.pose is not None:
-            self.publish(Topics.GROUND_TRUTH_POSE, sample.pose.to_msg())
-        if sample.contacts is not None:
-            self.publish(Topics.GROUND_TRUTH_CONTACTS, sample.contacts.to_msg())
+            clock = msgs[Topics.CLOCK]
+            s_to_stamp(clock_s, clock.clock)
+            self.publish(Topics.CLOCK, clock)
+        parts = (
+            (Topics.JOINT_STATES, sample.state),
+            (Topics.IMU, sample.imu),
+            (Topics.GROUND_TRUTH_POSE, sample.pose),
+            (Topics.GROUND_TRUTH_CONTACTS, sample.contacts),
+        )
+        for topic, part in parts:
+            if part is not None:
+                self.publish(topic, part.to_msg(msgs[topic]))

@@ -58,6 +58,7 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self._validate_params)
         self.add_post_set_parameters_callback(self._apply_params)
         self._diag_pub = self.publisher(Topics.DIAGNOSTICS)
+        self._command_msgs: dict[Any, Any] = {}  # publisher -> its message, filled per command
         self._diag_levels: dict[str, Level] = {}
         self._diag_last_s = -1e9
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -171,9 +172,13 @@ class ControllerNode(Node):
         self.create_timer(period_s, tick)
 
     def publish_command(self, publisher: Any, command: Any, stamp_s: float | None = None) -> None:
-        """Publish a contract command (``to_msg(stamp_s)``): one answering a state carries that
+        """Publish a contract command (``to_msg(stamp_s, msg)``, filling one message kept per
+        publisher in place: publish serialises it at once): one answering a state carries that
         state's stamp (lockstep), any other the node clock (s)."""
-        publisher.publish(command.to_msg(max(self.now_s(), 0.0) if stamp_s is None else stamp_s))
+        stamp_s = max(self.now_s(), 0.0) if stamp_s is None else stamp_s
+        msg = command.to_msg(stamp_s, self._command_msgs.get(publisher))
+        self._command_msgs[publisher] = msg
+        publisher.publish(msg)
 
     def status(self, part: str, level: Level, message: str, **values: Any) -> Diagnostic:
         """A Diagnostic named ``omnicrawler/<node>: <part>``."""

@@ -14,7 +14,6 @@ from enum import IntEnum
 from typing import ClassVar
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Twist
 from scipy.spatial.transform import Rotation
@@ -22,6 +21,15 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from crawler_msgs_py.errors import MalformedMessageError
+from crawler_msgs_py.fields import (
+    checked,
+    finite_array,
+    joint_field,
+    joint_order,
+    put,
+    s_to_stamp,
+    stamp_to_s,
+)
 from crawler_msgs_py.names import (
     ALL_JOINTS,
     MODULE_ACTUATORS,
@@ -30,60 +38,6 @@ from crawler_msgs_py.names import (
     SEA_MOTORS,
     Frames,
 )
-
-
-def stamp_to_s(stamp: Time) -> float:
-    """builtin_interfaces/Time -> seconds."""
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def s_to_stamp(t_s: float) -> Time:
-    """Seconds -> builtin_interfaces/Time. Raises MalformedMessageError if t < 0 or not finite."""
-    if not math.isfinite(t_s) or t_s < 0.0:
-        raise MalformedMessageError(f"stamp: expected a finite time >= 0 s, got {t_s!r}")
-    sec = int(t_s)
-    nanosec = round((t_s - sec) * 1e9)
-    if nanosec >= 1_000_000_000:
-        sec, nanosec = sec + 1, nanosec - 1_000_000_000
-    return Time(sec=sec, nanosec=nanosec)
-
-
-def _finite_array(what: str, values: Iterable[float], size: int | None = None) -> np.ndarray:
-    arr = np.asarray(list(values), dtype=float)
-    if size is not None and arr.shape != (size,):
-        raise MalformedMessageError(f"{what}: expected {size} values, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        bad = [i for i, v in enumerate(arr) if not math.isfinite(v)]
-        raise MalformedMessageError(f"{what}: non-finite value(s) at index {bad}")
-    return arr
-
-
-def _order(msg_names: Sequence[str], expected: Sequence[str], what: str) -> list[int]:
-    """Index into the message's arrays for each expected name (any order, exactly those names)."""
-    names = list(msg_names)
-    if len(set(names)) != len(names):
-        dup = sorted({n for n in names if names.count(n) > 1})
-        raise MalformedMessageError(f"{what}.name: duplicate joint name(s) {dup}")
-    unknown = sorted(set(names) - set(expected))
-    if unknown:
-        raise MalformedMessageError(
-            f"{what}.name: unknown joint name(s) {unknown}; valid: {list(expected)}"
-        )
-    missing = [n for n in expected if n not in names]
-    if missing:
-        raise MalformedMessageError(f"{what}.name: missing joint(s) {missing}")
-    return [names.index(n) for n in expected]
-
-
-def _field(msg: JointState, attr: str, order: list[int], what: str, required: bool) -> np.ndarray:
-    values = list(getattr(msg, attr))
-    if not values and not required:
-        return np.zeros(len(order))
-    if len(values) != len(msg.name):
-        raise MalformedMessageError(
-            f"{what}.{attr}: expected {len(msg.name)} values (one per name), got {len(values)}"
-        )
-    return _finite_array(f"{what}.{attr}", (values[i] for i in order))
 
 
 @dataclass(frozen=True)
@@ -104,7 +58,7 @@ class RobotState:
         n = len(self.NAMES)
         for attr in ("position", "velocity", "effort"):
             object.__setattr__(
-                self, attr, _finite_array(f"RobotState.{attr}", getattr(self, attr), n)
+                self, attr, finite_array(f"RobotState.{attr}", getattr(self, attr), n)
             )
 
     @classmethod
@@ -124,24 +78,27 @@ class RobotState:
         arr = getattr(self, attr)
         return np.array([arr[self.index(n)] for n in names])
 
-    def to_msg(self) -> JointState:
-        msg = JointState()
-        msg.header.stamp = s_to_stamp(self.stamp_s)
+    def to_msg(self, msg: JointState | None = None) -> JointState:
+        """This state as a JointState: a new one, or ``msg`` filled in place (the stamp, names
+        and arrays; the rest of it kept) and returned."""
+        msg = JointState() if msg is None else msg
+        s_to_stamp(self.stamp_s, msg.header.stamp)
         msg.name = list(self.NAMES)
-        msg.position = self.position.tolist()
-        msg.velocity = self.velocity.tolist()
-        msg.effort = self.effort.tolist()
+        put(msg.position, self.position)
+        put(msg.velocity, self.velocity)
+        put(msg.effort, self.effort)
         return msg
 
     @classmethod
     def from_msg(cls, msg: JointState) -> RobotState:
-        what = "joint_states"
-        order = _order(msg.name, cls.NAMES, what)
-        return cls(
-            stamp_to_s(msg.header.stamp),
-            _field(msg, "position", order, what, required=True),
-            _field(msg, "velocity", order, what, required=True),
-            _field(msg, "effort", order, what, required=True),
+        what, n = "joint_states", len(cls.NAMES)
+        order = joint_order(msg.name, cls.NAMES, what)
+        return checked(
+            cls,
+            stamp_s=stamp_to_s(msg.header.stamp),
+            position=joint_field(msg, "position", order, n, what, required=True),
+            velocity=joint_field(msg, "velocity", order, n, what, required=True),
+            effort=joint_field(msg, "effort", order, n, what, required=True),
         )
 
 
@@ -166,7 +123,7 @@ class _JointCommand:
             arr = (
                 np.zeros(n)
                 if value is None
-                else _finite_array(f"{self.TOPIC_LABEL}.{attr}", value, n)
+                else finite_array(f"{self.TOPIC_LABEL}.{attr}", value, n)
             )
             object.__setattr__(self, attr, arr)
 
@@ -179,24 +136,27 @@ class _JointCommand:
         feed-forward carrying its share of the weight, an SEA's clamping torque."""
         return type(self)(effort=self.effort)
 
-    def to_msg(self, stamp_s: float = 0.0) -> JointState:
-        msg = JointState()
-        msg.header.stamp = s_to_stamp(stamp_s)
+    def to_msg(self, stamp_s: float = 0.0, msg: JointState | None = None) -> JointState:
+        """This command stamped ``stamp_s`` (s) as a JointState: a new one, or ``msg`` filled in
+        place (the stamp, names and arrays, ``position`` emptied; the rest kept) and returned."""
+        msg = JointState() if msg is None else msg
+        s_to_stamp(stamp_s, msg.header.stamp)
         msg.name = list(self.NAMES)
-        msg.velocity = self.velocity.tolist()
-        msg.effort = self.effort.tolist()
+        del msg.position[:]
+        put(msg.velocity, self.velocity)
+        put(msg.effort, self.effort)
         return msg
 
     @classmethod
     def from_msg(cls, msg: JointState):
-        order = _order(msg.name, cls.NAMES, cls.TOPIC_LABEL)
-        if msg.position:
-            raise MalformedMessageError(
-                f"{cls.TOPIC_LABEL}.position: must be empty (not a position command)"
-            )
-        return cls(
-            velocity=_field(msg, "velocity", order, cls.TOPIC_LABEL, "velocity" in cls.REQUIRED),
-            effort=_field(msg, "effort", order, cls.TOPIC_LABEL, "effort" in cls.REQUIRED),
+        what, n = cls.TOPIC_LABEL, len(cls.NAMES)
+        order = joint_order(msg.name, cls.NAMES, what)
+        if len(msg.position):
+            raise MalformedMessageError(f"{what}.position: must be empty (not a position command)")
+        return checked(
+            cls,
+            velocity=joint_field(msg, "velocity", order, n, what, "velocity" in cls.REQUIRED),
+            effort=joint_field(msg, "effort", order, n, what, "effort" in cls.REQUIRED),
         )
 
 
@@ -259,7 +219,7 @@ class BodyCommand:
     roll_rate_radps: float = 0.0
 
     def __post_init__(self) -> None:
-        _finite_array("cmd_body", (self.crawl_speed_mps, self.roll_rate_radps))
+        finite_array("cmd_body", (self.crawl_speed_mps, self.roll_rate_radps))
 
     def to_msg(self) -> Twist:
         msg = Twist()
@@ -277,7 +237,7 @@ class BodyCommand:
             msg.angular.y,
             msg.angular.z,
         )
-        _finite_array("cmd_body", values)
+        finite_array("cmd_body", values)
         if any(values[2:]):
             raise MalformedMessageError(
                 "cmd_body: only linear.x (crawl m/s) and angular.x (roll rad/s) may be non-zero"
@@ -296,32 +256,32 @@ class ImuState:
     linear_acceleration: np.ndarray
 
     def __post_init__(self) -> None:
-        q = _finite_array("imu.orientation", self.orientation, 4)
-        if abs(np.linalg.norm(q) - 1.0) > 1e-3:
-            norm = np.linalg.norm(q)
+        q = finite_array("imu.orientation", self.orientation, 4)
+        norm = math.hypot(*q.tolist())
+        if abs(norm - 1.0) > 1e-3:
             raise MalformedMessageError(f"imu.orientation: quaternion norm {norm:.4f} != 1")
         object.__setattr__(self, "orientation", q)
         object.__setattr__(
             self,
             "angular_velocity",
-            _finite_array("imu.angular_velocity", self.angular_velocity, 3),
+            finite_array("imu.angular_velocity", self.angular_velocity, 3),
         )
         object.__setattr__(
             self,
             "linear_acceleration",
-            _finite_array("imu.linear_acceleration", self.linear_acceleration, 3),
+            finite_array("imu.linear_acceleration", self.linear_acceleration, 3),
         )
 
-    def to_msg(self) -> Imu:
-        msg = Imu()
-        msg.header.stamp = s_to_stamp(self.stamp_s)
+    def to_msg(self, msg: Imu | None = None) -> Imu:
+        """This sample as an Imu: a new one, or ``msg`` filled in place (stamp, frame and the
+        three vectors; the covariances kept) and returned."""
+        msg = Imu() if msg is None else msg
+        s_to_stamp(self.stamp_s, msg.header.stamp)
         msg.header.frame_id = Frames.IMU
-        o, w, a = self.orientation, self.angular_velocity, self.linear_acceleration
-        msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w = map(float, o)
-        msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = map(float, w)
-        msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = map(
-            float, a
-        )
+        o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+        o.x, o.y, o.z, o.w = self.orientation.tolist()
+        w.x, w.y, w.z = self.angular_velocity.tolist()
+        a.x, a.y, a.z = self.linear_acceleration.tolist()
         return msg
 
     @classmethod
@@ -360,19 +320,20 @@ class GroundTruthPose:
 
     def __post_init__(self) -> None:
         object.__setattr__(
-            self, "position", _finite_array("ground_truth/pose.position", self.position, 3)
+            self, "position", finite_array("ground_truth/pose.position", self.position, 3)
         )
         object.__setattr__(
-            self, "orientation", _finite_array("ground_truth/pose.orientation", self.orientation, 4)
+            self, "orientation", finite_array("ground_truth/pose.orientation", self.orientation, 4)
         )
 
-    def to_msg(self) -> PoseStamped:
-        msg = PoseStamped()
-        msg.header.stamp = s_to_stamp(self.stamp_s)
+    def to_msg(self, msg: PoseStamped | None = None) -> PoseStamped:
+        """This pose as a PoseStamped: a new one, or ``msg`` filled in place and returned."""
+        msg = PoseStamped() if msg is None else msg
+        s_to_stamp(self.stamp_s, msg.header.stamp)
         msg.header.frame_id = Frames.WORLD
         p, q = msg.pose.position, msg.pose.orientation
-        p.x, p.y, p.z = map(float, self.position)
-        q.x, q.y, q.z, q.w = map(float, self.orientation)
+        p.x, p.y, p.z = self.position.tolist()
+        q.x, q.y, q.z, q.w = self.orientation.tolist()
         return msg
 
     @classmethod
@@ -400,15 +361,16 @@ class ContactTruth:
     FIELDS: ClassVar[tuple[str, ...]] = ("normal_force_n", "traction_force_n", "slip_velocity_mps")
 
     def __post_init__(self) -> None:
-        _finite_array("ground_truth/contacts.axial_position_m", (self.axial_position_m,))
+        finite_array("ground_truth/contacts.axial_position_m", (self.axial_position_m,))
         for f in self.FIELDS:
             object.__setattr__(
-                self, f, _finite_array(f"ground_truth/contacts.{f}", getattr(self, f), len(MODULES))
+                self, f, finite_array(f"ground_truth/contacts.{f}", getattr(self, f), len(MODULES))
             )
 
-    def to_msg(self) -> Float64MultiArray:
-        """Layout: data[0] = axial_position_m, then a module × field block (row-major)."""
-        msg = Float64MultiArray()
+    def to_msg(self, msg: Float64MultiArray | None = None) -> Float64MultiArray:
+        """Layout: data[0] = axial_position_m, then a module × field block (row-major). A new
+        message, or ``msg`` filled in place and returned."""
+        msg = Float64MultiArray() if msg is None else msg
         n, k = len(MODULES), len(self.FIELDS)
         msg.layout.data_offset = 1
         msg.layout.dim = [
@@ -416,7 +378,7 @@ class ContactTruth:
             MultiArrayDimension(label=",".join(self.FIELDS), size=k, stride=k),
         ]
         block = np.column_stack([getattr(self, f) for f in self.FIELDS])
-        msg.data = [float(self.axial_position_m), *block.ravel().tolist()]
+        put(msg.data, np.concatenate(((self.axial_position_m,), block.ravel())))
         return msg
 
     @classmethod
@@ -426,9 +388,13 @@ class ContactTruth:
             raise MalformedMessageError(
                 f"ground_truth/contacts.data: expected {1 + n * k} values, got {len(msg.data)}"
             )
-        data = _finite_array("ground_truth/contacts.data", msg.data)
+        data = finite_array("ground_truth/contacts.data", msg.data)
         block = data[1:].reshape(n, k)
-        return cls(float(data[0]), *(block[:, i] for i in range(k)))
+        return checked(
+            cls,
+            axial_position_m=float(data[0]),
+            **{f: block[:, i].copy() for i, f in enumerate(cls.FIELDS)},
+        )
 
 
 class Level(IntEnum):

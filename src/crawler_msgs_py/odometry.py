@@ -15,7 +15,7 @@ from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 
 from crawler_msgs_py.errors import MalformedMessageError
-from crawler_msgs_py.messages import _finite_array, s_to_stamp, stamp_to_s
+from crawler_msgs_py.fields import finite_array, s_to_stamp, stamp_to_s
 from crawler_msgs_py.names import Frames
 
 
@@ -45,7 +45,7 @@ class OdometryState:
         }
         for attr, size in sizes.items():
             values = np.asarray(getattr(self, attr), dtype=float).ravel()
-            arr = _finite_array(f"odom.{attr}", values, size)
+            arr = finite_array(f"odom.{attr}", values, size)
             object.__setattr__(self, attr, arr.reshape(6, 6) if size == 36 else arr)
         norm = float(np.linalg.norm(self.orientation))
         if abs(norm - 1.0) > 1e-3:
