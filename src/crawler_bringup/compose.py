@@ -15,7 +15,6 @@ from typing import Any
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
@@ -28,6 +27,7 @@ from crawler_bringup.plan import RunOptions, RunPlan
 from crawler_bringup.run_nodes import JoyReplayer, RunCommander, RunRecorder
 from crawler_bringup.telemetry import record_topics
 from crawler_control.module_sync_node import ModuleSyncNode
+from crawler_control.node_runtime import make_executor
 from crawler_control.odometry_node import OdometryNode
 from crawler_control.roll_alignment import Phase
 from crawler_control.roll_alignment_node import RollAlignmentNode
@@ -102,17 +102,6 @@ def namespace_arguments(namespace: str) -> list[str]:
 class DomainConflictError(RuntimeError):
     """Something outside the run publishes on its guarded topics; the text says what and
     where (one line)."""
-
-
-def make_executor(context: Any) -> tuple[Any, str]:
-    """EventsExecutor where it works, else the SingleThreadedExecutor (and its name)."""
-
-    try:
-        from rclpy.experimental import EventsExecutor  # experimental: absent in some builds
-
-        return EventsExecutor(context=context), "EventsExecutor"
-    except (ImportError, AttributeError, RuntimeError, TypeError):
-        return SingleThreadedExecutor(context=context), "SingleThreadedExecutor"
 
 
 class Bringup:
