@@ -2,7 +2,8 @@
 
 The pure controllers run in lockstep with SimBackend (`crawler_bringup.closed_loop`, no ROS):
 
-* SEA torque steps and sine sweeps in the vertical pipe (1 kHz physics and control);
+* SEA torque steps and sine sweeps in the vertical pipe (1 kHz physics; the SEA loop at the
+  boards' rate, robot.yaml control_rates.sea_hz, 200 Hz, or ``--sea-hz``);
 * roll alignment 0° → 90° in the horizontal and the vertical pipe (240 Hz);
 * module 2 without traction for 2 s while climbing at 0.1 m/s (500 Hz);
 * the headline: springs designed for μ 0.7 hold at 0.7 and slip at 0.55, the SEAs scheduled for
@@ -43,7 +44,7 @@ from crawler_bringup.control_experiments import (
 )
 from crawler_bringup.plots import plot_climb
 from crawler_control.sea_control import scheduled_setpoints
-from crawler_model.config import RobotParams
+from crawler_model.config import RobotParams, load_robot_file
 from crawler_model.scenario import load_scenario
 
 PARAMS = RobotParams.from_yaml()
@@ -63,8 +64,8 @@ def _round(value, digits=4):
     return value
 
 
-def sea_steps(sizes: list[float]) -> dict:
-    loop = build("vertical_acrylic", physics_hz=1000.0)
+def sea_steps(sizes: list[float], control_hz: float) -> dict:
+    loop = build("vertical_acrylic", physics_hz=1000.0, control_hz=control_hz)
     loop.run(0.3)
     base = loop.backend.sea_hold_effort_nm.copy()
     rows = []
@@ -89,8 +90,8 @@ def sea_steps(sizes: list[float]) -> dict:
     }
 
 
-def sea_bandwidth(amplitudes: list[float], bisect: bool) -> list[dict]:
-    loop = build("vertical_acrylic", physics_hz=1000.0)
+def sea_bandwidth(amplitudes: list[float], bisect: bool, control_hz: float) -> list[dict]:
+    loop = build("vertical_acrylic", physics_hz=1000.0, control_hz=control_hz)
     loop.run(0.3)
     base = loop.backend.sea_hold_effort_nm.copy()
     rows = []
@@ -232,11 +233,18 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--quick", action="store_true", help="skip bisections, bend, junction")
     parser.add_argument("--plot", type=Path, metavar="PNG", help="plot of the headline SEA climb")
+    parser.add_argument(
+        "--sea-hz",
+        type=float,
+        default=load_robot_file().robot.control_rates.sea_hz,
+        help="SEA loop rate of the steps and sines, Hz (robot.yaml control_rates.sea_hz)",
+    )
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     out: dict = {
-        "sea_steps": sea_steps([0.02, 0.05, 0.1, 0.2]),
-        "sea_bandwidth": sea_bandwidth([0.005, 0.02, 0.05, 0.1, 0.15], not args.quick),
+        "sea_hz": args.sea_hz,
+        "sea_steps": sea_steps([0.02, 0.05, 0.1, 0.2], args.sea_hz),
+        "sea_bandwidth": sea_bandwidth([0.005, 0.02, 0.05, 0.1, 0.15], not args.quick, args.sea_hz),
         "roll_vertical": roll("vertical_acrylic"),
         "roll_horizontal": roll("horizontal"),
         "singular_module": singular(),

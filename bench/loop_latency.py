@@ -3,8 +3,9 @@
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=42 .venv/bin/python bench/loop_latency.py
 
 Prints ONE JSON object. For each executor kind (``single``: SingleThreadedExecutor, what
-``ros2 run`` spins; ``events``: rclpy.experimental.EventsExecutor, what ``omnicrawler run``
-uses), each placement and each rate (500 Hz, 1 kHz):
+``rclpy.spin`` spins; ``events``: rclpy.experimental.EventsExecutor, what ``omnicrawler run``
+and every node's console script — ``ros2 run`` — spin), each placement and each rate (200 Hz — the boards' SEA loop, robot.yaml control_rates —,
+500 Hz, 1 kHz; ``--rates``, ``--executors``, ``--placements`` pick a subset):
 
 - ``sea``: the real :class:`~crawler_bridge.node.BridgeNode`, free-running at real time,
   over a state source without physics (joint_states stamped with the wall clock, so the SEA
@@ -19,11 +20,16 @@ uses), each placement and each rate (500 Hz, 1 kHz):
 Placements: ``separate`` — the controller (or the pong) in a child process spawned by this script
 (same executor kind, loopback-only DDS, reaped at the end); ``composed`` — both in this process on
 one executor. A deadline is missed when the answer to a state has not arrived before the next
-state is due (1/rate). Targets (reported, never asserted): p50 ≤ 1.3 × floor p50, p99 ≤ 1.5 ×
-floor p99, < 1 % missed deadlines at 1 kHz.
+state is due (1/rate). ``watchdog_trips``: how often the bridge's command watchdog (its default
+``command_timeout_s``) tripped on ``sea_commands`` in the window. ``--busy`` keeps one more
+process spinning a busy loop for the whole run (the machine's other core busy). Targets
+(reported, never asserted): p50 ≤ 1.3 × floor p50, p99 ≤ 1.5 × floor p99, < 1 % missed
+deadlines at 1 kHz; the speed issue's free-run target: 60 s at 200 Hz with the other core busy
+(``--rates 200 --executors events --placements separate --window 60 --busy``), zero missed
+deadlines, zero watchdog trips, p99 ≤ 1.5 × floor.
 
 ``tracking``: the SEA torque-tracking error of a short ``omnicrawler run`` (vertical_glossy, SEAs
-scheduled for μ 0.55, 1 kHz, lockstep: 0.5 s settle then 2.5 s climbing at 0.1 m/s).
+scheduled for μ 0.55, the default rates, lockstep: 0.5 s settle then 2.5 s climbing at 0.1 m/s).
 """
 
 from __future__ import annotations
@@ -41,7 +47,8 @@ from typing import Any
 
 import numpy as np
 
-RATES_HZ = (500.0, 1000.0)
+RATES_HZ = (200.0, 500.0, 1000.0)
+PLACEMENTS = ("separate", "composed")
 EXECUTORS = ("single", "events")
 WINDOW_S = 3.0  # measured, per configuration
 WARMUP_S = 0.5  # discarded
@@ -180,7 +187,6 @@ def _timed_bridge(context: Any, rate_hz: float) -> Any:
                 parameter_overrides=[
                     Parameter("publish_rate_hz", value=rate_hz),
                     Parameter("real_time_factor", value=1.0),
-                    Parameter("command_timeout_s", value=1.0),
                 ],
             )
 
@@ -258,6 +264,14 @@ class _Child:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
+
+
+def _watchdog_trips(probe: Any) -> int:
+    """The bridge's watchdog trips on ``sea_commands`` so far (0 for the ping)."""
+    from crawler_msgs_py.names import Topics
+
+    gate = getattr(probe, "_gate", None)
+    return gate.timeouts(Topics.SEA_COMMANDS) if gate is not None else 0
 
 
 def _stats(sent: dict, rtt: dict, period_s: float) -> dict[str, Any]:
@@ -338,12 +352,16 @@ def measure(
         _spin_for(executor, WARMUP_S)
         probe.sent.clear()
         probe.rtt.clear()
+        trips = _watchdog_trips(probe)
         probe.active = True
         _spin_for(executor, window_s)
         probe.active = False
         sent = dict(probe.sent)
         _spin_for(executor, 0.1)  # let the last answers in
-        return _stats(sent, probe.rtt, probe.period_s)
+        stats = _stats(sent, probe.rtt, probe.period_s)
+        if what == "sea":
+            stats["watchdog_trips"] = _watchdog_trips(probe) - trips
+        return stats
     finally:
         if what == "sea":
             getattr(probe, "shutdown", lambda: None)()
@@ -356,7 +374,7 @@ def measure(
 
 
 def tracking() -> dict[str, Any]:
-    """SEA torque tracking through the bringup (lockstep, 1 kHz)."""
+    """SEA torque tracking through the bringup (lockstep, the default rates)."""
     from crawler_bringup.plan import RunOptions
     from crawler_bringup.run import execute
     from crawler_sim_bridge.stdio import stdout_to_stderr
@@ -379,13 +397,57 @@ def main() -> int:
     parser.add_argument("--serve", choices=("pong", "sea"), help=argparse.SUPPRESS)
     parser.add_argument("--executor", choices=EXECUTORS, default="single", help=argparse.SUPPRESS)
     parser.add_argument("--window", type=float, default=WINDOW_S, help="s per configuration")
+    parser.add_argument("--rates", type=_floats, default=RATES_HZ, help="Hz, comma-separated")
+    parser.add_argument("--executors", type=_names(EXECUTORS), default=EXECUTORS)
+    parser.add_argument("--placements", type=_names(PLACEMENTS), default=PLACEMENTS)
+    parser.add_argument("--busy", action="store_true", help="a busy-loop process meanwhile")
     args = parser.parse_args()
     if args.serve:
         return _serve(args.serve, args.executor)
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.busy else None
+    try:
+        results = _measure_all(args)
+    finally:
+        if busy is not None:
+            busy.kill()
+            busy.wait()
+    out = {
+        "bench": "loop_latency",
+        "window_s": args.window,
+        "busy_process": args.busy,
+        "machine": {
+            "cpus": os.cpu_count(),
+            "load_avg_1min": round(os.getloadavg()[0], 2),
+            "python": platform.python_version(),
+            "rmw": os.environ.get("RMW_IMPLEMENTATION", "default"),
+        },
+        "targets": "p50 <= 1.3 x floor, p99 <= 1.5 x floor, < 1 % missed deadlines at 1 kHz",
+        "latency": results,
+        "tracking": tracking(),
+    }
+    print(json.dumps(out))
+    return 0
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    return tuple(float(v) for v in text.split(","))
+
+
+def _names(valid: tuple[str, ...]) -> Any:
+    def parse(text: str) -> tuple[str, ...]:
+        names = tuple(text.split(","))
+        if not set(names) <= set(valid):
+            raise argparse.ArgumentTypeError(f"choose from {', '.join(valid)}")
+        return names
+
+    return parse
+
+
+def _measure_all(args: argparse.Namespace) -> dict[str, Any]:
     results: dict[str, Any] = {}
-    for kind in EXECUTORS:
-        for placement in ("separate", "composed"):
-            for rate in RATES_HZ:
+    for kind in args.executors:
+        for placement in args.placements:
+            for rate in args.rates:
                 key = f"{kind}/{placement}/{int(rate)}hz"
                 floor = measure("floor", placement, kind, rate, args.window)
                 sea = measure("sea", placement, kind, rate, args.window)
@@ -402,21 +464,7 @@ def main() -> int:
                     )
                 results[key] = {"floor": floor, "sea": sea, **ratio}
                 print(f"{key}: {results[key]}", file=sys.stderr)
-    out = {
-        "bench": "loop_latency",
-        "window_s": args.window,
-        "machine": {
-            "cpus": os.cpu_count(),
-            "load_avg_1min": round(os.getloadavg()[0], 2),
-            "python": platform.python_version(),
-            "rmw": os.environ.get("RMW_IMPLEMENTATION", "default"),
-        },
-        "targets": "p50 <= 1.3 x floor, p99 <= 1.5 x floor, < 1 % missed deadlines at 1 kHz",
-        "latency": results,
-        "tracking": tracking(),
-    }
-    print(json.dumps(out))
-    return 0
+    return results
 
 
 if __name__ == "__main__":

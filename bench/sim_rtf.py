@@ -1,23 +1,23 @@
-"""Simulation speed, raw and through the bridge; prints one JSON object.
+"""Simulation speed, raw and through ROS, at the robot's control schedule; prints one JSON object.
 
     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=42 .venv/bin/python bench/sim_rtf.py
 
-The full robot in ``vertical_acrylic``, pinned to one core, at 1 kHz and 240 Hz physics:
+The full robot in ``vertical_acrylic``, pinned to one core, physics at 1 kHz; the control rate
+is the boards' SEA loop (robot.yaml ``control_rates.sea_hz``, 200 Hz: five physics steps per
+cycle) or, for comparison, every physics step (1 kHz, the default before the shared schedule):
 
-- ``raw``: the SimBackend loop write → advance(1 step) → read, no ROS;
-- ``bridge``: the sim bridge free-running as fast as possible (real_time_factor 0), one physics
-  step per cycle, publishing every topic each cycle (/clock, joint_states, imu, both ground
-  truth topics; /diagnostics at 1 Hz), on the SingleThreadedExecutor (what ``bridge`` spins)
-  and on the EventsExecutor (what ``omnicrawler run`` uses);
-- ``bridge_500hz``, ``bridge_250hz``: the same at 1 kHz physics publishing at 500 / 250 Hz
-  (2 / 4 physics steps per cycle, one read per cycle: raw reads after every step);
+- ``raw``: the SimBackend loop write → advance(1 cycle) → read, no ROS;
+- ``bridge``: the sim bridge alone free-running as fast as possible (real_time_factor 0),
+  publishing every topic each cycle (/clock, joint_states, imu, both ground truth topics;
+  /diagnostics at 1 Hz) on the EventsExecutor, nobody answering;
 - ``lockstep``: the full ``omnicrawler run`` bringup (bridge, teleop, module_sync,
-  roll_alignment, sea_torque_controller, commander, recorder on one EventsExecutor), every
-  state answered before the next step.
+  roll_alignment, sea_torque_controller, odometry, commander, recorder on one EventsExecutor),
+  every state answered before the next step, climbing at 0.1 m/s.
 
 steps_per_s are physics steps per wall second, rtf sim time per wall time (median of ROUNDS
-interleaved runs of WINDOW_S each); ``ratio`` is bridge over raw. Targets (reported, not
-asserted): bridge >= 0.8 x raw, >= 4 x real time at 1 kHz.
+interleaved runs of WINDOW_S sim or wall seconds); ``vs_raw`` is over the raw loop read at the
+same rate. Targets (reported, not asserted): the bringup in lockstep >= 4 x real time and
+>= 0.5 x raw at the control schedule.
 """
 
 from __future__ import annotations
@@ -47,22 +47,22 @@ def _rates(steps: float, sim_s: float, wall_s: float) -> dict[str, float]:
     return {"steps_per_s": round(steps / wall_s, 1), "rtf": round(sim_s / wall_s, 3)}
 
 
-def raw(physics_hz: float) -> dict[str, float]:
+def raw(physics_hz: float, control_hz: float) -> dict[str, float]:
     from crawler_sim_bridge.backend import SimBackend
 
     backend = SimBackend(SCENARIO, physics_hz=physics_hz)
     backend.start()
     try:
         command = backend.initial_command()
-        dt = 1.0 / physics_hz
-        steps, start = 0, time.perf_counter()
+        dt = 1.0 / control_hz
+        cycles, start = 0, time.perf_counter()
         while time.perf_counter() - start < WINDOW_S:
             backend.write(command)
             backend.advance(dt)
             backend.read()
-            steps += 1
+            cycles += 1
         wall = time.perf_counter() - start
-        return _rates(steps, steps * dt, wall)
+        return _rates(cycles * dt * physics_hz, cycles * dt, wall)
     finally:
         backend.stop()
 
@@ -114,12 +114,12 @@ def bridge(physics_hz: float, publish_hz: float, executor_kind: str) -> dict[str
         rclpy.try_shutdown(context=context)
 
 
-def lockstep(physics_hz: float) -> dict[str, Any]:
+def lockstep(physics_hz: float, control_hz: float) -> dict[str, Any]:
     from crawler_bringup.plan import RunOptions
     from crawler_bringup.run import execute
 
     opts = RunOptions(
-        SCENARIO, 0.1, WINDOW_S, "sim", "lockstep", 0.0, physics_hz, physics_hz, None, False
+        SCENARIO, 0.1, WINDOW_S, "sim", "lockstep", 0.0, control_hz, physics_hz, None, False
     )
     report = execute(opts).report
     rtf = report["real_time_factor"]
@@ -132,8 +132,10 @@ def lockstep(physics_hz: float) -> dict[str, Any]:
 
 
 def main() -> None:
+    from crawler_model.config import load_robot_file
     from crawler_sim_bridge.stdio import stdout_to_stderr
 
+    physics_hz, control_hz = 1000.0, load_robot_file().robot.control_rates.sea_hz
     out: dict[str, Any] = {
         "python": platform.python_version(),
         "cpus": os.cpu_count(),
@@ -142,10 +144,11 @@ def main() -> None:
         "window_s": WINDOW_S,
         "rounds": ROUNDS,
         "load_avg_1min": round(os.getloadavg()[0], 2),
+        "physics_hz": physics_hz,
     }
     with stdout_to_stderr():  # pybullet prints on stdout: keep it for the JSON
-        for hz in (1000.0, 240.0):
-            out[f"{int(hz)}hz"] = _row(hz)
+        for hz in (control_hz, physics_hz):
+            out[f"control_{int(hz)}hz"] = _row(physics_hz, hz)
     print(json.dumps(out))
 
 
@@ -154,16 +157,13 @@ def _median(runs: list[dict[str, Any]]) -> dict[str, Any]:
     return sorted(runs, key=lambda r: r["steps_per_s"])[len(runs) // 2]
 
 
-def _row(hz: float) -> dict[str, Any]:
+def _row(physics_hz: float, control_hz: float) -> dict[str, Any]:
     """Variants measured in interleaved rounds (other load on the machine hits all alike)."""
     variants: dict[str, Any] = {
-        "raw": lambda: raw(hz),
-        "bridge_single": lambda: bridge(hz, hz, "single"),
-        "bridge_events": lambda: bridge(hz, hz, "events"),
+        "raw": lambda: raw(physics_hz, control_hz),
+        "bridge": lambda: bridge(physics_hz, control_hz, "events"),
+        "lockstep": lambda: lockstep(physics_hz, control_hz),
     }
-    if hz == 1000.0:
-        variants["bridge_500hz_single"] = lambda: bridge(hz, 500.0, "single")
-        variants["bridge_250hz_single"] = lambda: bridge(hz, 250.0, "single")
     runs: dict[str, list] = {name: [] for name in variants}
     for _ in range(ROUNDS):
         for name, measure in variants.items():
@@ -172,8 +172,7 @@ def _row(hz: float) -> dict[str, Any]:
     base = row["raw"]["steps_per_s"]
     for name in variants:
         if name != "raw":
-            row[name]["ratio"] = round(row[name]["steps_per_s"] / base, 3)
-    row["lockstep_run"] = lockstep(hz)
+            row[name]["vs_raw"] = round(row[name]["steps_per_s"] / base, 3)
     return row
 
 
