@@ -7,6 +7,8 @@ one infeasible `solve` including the bisections behind its message. Targets: < 5
 online_solve_ms / online_solve_p95_ms / online_new_pipe_ms: one re-solve of the online SEA
 clamping (`crawler_model.statics.solve_sea`, J1/J4 given, no diagnosis) with the pipe's LP
 cached (median, 95th percentile) and for a pipe not seen before (median). Target: ≤ 2 ms.
+Every timed solve is cold (`clear_solve_cache` first), but online_repeat_ms: the same
+measurements solved again, answered from the stored solution.
 """
 
 from __future__ import annotations
@@ -22,13 +24,14 @@ import numpy as np
 import scipy
 
 from crawler_model.config import RobotParams
-from crawler_model.statics import PipeCase, solve, solve_sea
+from crawler_model.statics import PipeCase, clear_solve_cache, solve, solve_sea
 from crawler_model.sweep import sweep
 
 
 def _median_ms(fn: Callable[[], object], repeats: int) -> float:
     times = []
     for _ in range(repeats):
+        clear_solve_cache()  # a cold solve (the LP matrices stay cached)
         start = time.perf_counter()
         fn()
         times.append(time.perf_counter() - start)
@@ -37,12 +40,16 @@ def _median_ms(fn: Callable[[], object], repeats: int) -> float:
 
 def _online(params: RobotParams) -> dict[str, float]:
     springs = (0.1245, 0.1236)
-    cached, fresh = [], []
+    cached, fresh, repeated = [], [], []
     for k in range(400):
         case = PipeCase(0.075, 0.458, 90.0 - 0.1 * (k % 3))
+        clear_solve_cache()
         start = time.perf_counter()
         solve_sea(params, case, springs, 0.9, diagnose=False)
         cached.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        solve_sea(params, case, springs, 0.9, diagnose=False)  # the same measurements again
+        repeated.append(time.perf_counter() - start)
         case = PipeCase(0.07 + 1e-5 * k, 0.458, 89.0)
         start = time.perf_counter()
         solve_sea(params, case, springs, 0.9, diagnose=False)
@@ -51,6 +58,7 @@ def _online(params: RobotParams) -> dict[str, float]:
         "online_solve_ms": round(1e3 * statistics.median(cached), 3),
         "online_solve_p95_ms": round(1e3 * float(np.percentile(cached, 95)), 3),
         "online_new_pipe_ms": round(1e3 * statistics.median(fresh), 3),
+        "online_repeat_ms": round(1e3 * statistics.median(repeated), 4),
     }
 
 

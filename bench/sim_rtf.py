@@ -92,6 +92,7 @@ def bridge(physics_hz: float, publish_hz: float, executor_kind: str) -> dict[str
         "publish_rate_hz": publish_hz,
         "real_time_factor": 0.0,
         "scenario": SCENARIO,
+        "wait_for_controllers": False,  # nobody answers: time runs, the robot held
     }
     node = BridgeNode(
         context=context,

@@ -57,6 +57,18 @@ def test_explicit_config_path(tmp_path, params):
         RobotParams.from_yaml(bad)
 
 
+def test_robot_yaml_is_parsed_once_per_version_of_the_file(tmp_path):
+    import os
+
+    path = tmp_path / "robot.yaml"
+    path.write_text((config_dir() / "robot.yaml").read_text())
+    first = load_robot_file(path)
+    assert load_robot_file(path) is first  # the same file: not parsed again
+    path.write_text(path.read_text().replace("mass_kg: 0.150", "mass_kg: 0.300"))
+    os.utime(path, ns=(1, 1))  # a new version even where the clock is coarse
+    assert load_robot_file(path).robot.module.mass_kg == pytest.approx(0.300)
+
+
 def test_robot_file_is_the_one_reader_of_robot_yaml():
     file = load_robot_file()
     assert isinstance(file, RobotFile)
@@ -377,6 +389,24 @@ def test_solve_sea_keeps_the_given_springs_and_balances(params, diameter, mu, in
     # the optimum of all four torques is no solution for these springs in general
     free = statics.solve(params, PipeCase(diameter, mu, incline))
     assert free.torque_nm[0::3] != pytest.approx(springs)
+
+
+def test_solve_sea_answers_the_same_measurements_from_the_stored_solution(params, monkeypatch):
+    statics.clear_solve_cache()
+    lps = []
+    optimum = statics.LinearProgram.optimum
+    monkeypatch.setattr(
+        statics.LinearProgram, "optimum", lambda self, *a: lps.append(a) or optimum(self, *a)
+    )
+    case = PipeCase(0.075, 0.458, 89.9)
+    first = statics.solve_sea(params, case, (0.1245, 0.1236), 0.9, diagnose=False)
+    again = statics.solve_sea(params, case, (0.1245, 0.1236), 0.9, diagnose=False)
+    assert again is first and len(lps) == 1  # no second LP
+    other = statics.solve_sea(params, case, (0.1246, 0.1236), 0.9, diagnose=False)
+    assert len(lps) == 2 and other.torque_nm[0] == 0.1246  # a new spring torque: solved
+    statics.clear_solve_cache()
+    assert statics.solve_sea(params, case, (0.1245, 0.1236), 0.9, diagnose=False) == first
+    assert len(lps) == 3
 
 
 def test_solve_sea_infeasible_names_the_reason(params):

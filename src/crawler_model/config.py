@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -286,8 +287,16 @@ def load_robot_file(path: str | Path | None = None) -> RobotFile:
         ValueError: the file is not a mapping, or a key is missing, unknown or out of range
             (the message names the file's path and the key).
     """
-    name = ROBOT_YAML if path is None else path
-    return parse(RobotFile, load_yaml(name), str(resolve_config(name)))
+    resolved = resolve_config(ROBOT_YAML if path is None else path)
+    stat = resolved.stat()
+    return _robot_file(str(resolved.resolve()), stat.st_mtime_ns, stat.st_size)
+
+
+@lru_cache(maxsize=8)
+def _robot_file(path: str, _mtime_ns: int, _size: int) -> RobotFile:
+    """The parsed file (immutable), once per version of it: a process builds many nodes and
+    models from the same robot.yaml, and parsing it takes ~18 ms."""
+    return parse(RobotFile, load_yaml(path), path)
 
 
 @dataclass(frozen=True)

@@ -387,6 +387,13 @@ def solve_sea(
     )
 
 
+#: Solutions kept by `_solve`: an online scheduler re-solving unchanged (quantised) measurements,
+#: or two controllers of one process solving the same case, take the stored result (a frozen
+#: StaticsResult) instead of another LP.
+SOLVE_CACHE = 256
+
+
+@lru_cache(maxsize=SOLVE_CACHE)
 def _solve(
     params: RobotParams,
     case: PipeCase,
@@ -447,3 +454,8 @@ def holding_mu(
         return prog.optimum(mu, params.traction_limit_n, np.inf, tau) is not None
 
     return threshold(holds, 0.0, MU_SEARCH_MAX)
+
+
+def clear_solve_cache() -> None:
+    """Forget the stored solutions (benchmarks time cold solves; the LP matrices stay cached)."""
+    _solve.cache_clear()
