@@ -4,8 +4,9 @@
 
 Prints ONE JSON object. For each executor kind (``single``: SingleThreadedExecutor, what
 ``rclpy.spin`` spins; ``events``: rclpy.experimental.EventsExecutor, what ``omnicrawler run``
-and every node's console script — ``ros2 run`` — spin), each placement and each rate (200 Hz — the boards' SEA loop, robot.yaml control_rates —,
-500 Hz, 1 kHz; ``--rates``, ``--executors``, ``--placements`` pick a subset):
+and every node's console script — ``ros2 run`` — spin), each placement and each rate (200 Hz,
+the boards' SEA loop of robot.yaml control_rates; 500 Hz; 1 kHz; ``--rates``, ``--executors``,
+``--placements`` pick a subset):
 
 - ``sea``: the real :class:`~crawler_bridge.node.BridgeNode`, free-running at real time,
   over a state source without physics (joint_states stamped with the wall clock, so the SEA
