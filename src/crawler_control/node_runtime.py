@@ -29,6 +29,16 @@ def make_executor(context: Any = None) -> tuple[Any, str]:
         return SingleThreadedExecutor(context=context), "SingleThreadedExecutor"
 
 
+def _try_shutdown() -> None:
+    """rclpy.try_shutdown, which races rclpy's SIGINT thread: that thread may shut the context
+    down between try_shutdown's check and its own shutdown (an RCLError, a RuntimeError)."""
+    try:
+        rclpy.try_shutdown()
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+
+
 def _shut_down_within(timeout_s: float) -> bool:
     """True once rclpy's default context is shut down, waiting at most ``timeout_s`` s."""
     deadline = time.monotonic() + timeout_s
@@ -65,7 +75,7 @@ def spin_node(make_node: Callable[[], Any], argv: Sequence[str] | None = None) -
     try:
         return _build_and_spin(make_node, argv, building)
     except KeyboardInterrupt:  # Ctrl-C while starting up
-        rclpy.try_shutdown()
+        _try_shutdown()
         return 0
     finally:
         # At exit Python puts the default SIGINT handler back: a second Ctrl-C then (a terminal
@@ -82,16 +92,16 @@ def _build_and_spin(
         building.clear()
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
+        _try_shutdown()
         return 2
     except ExternalShutdownException:  # Ctrl-C while starting up
-        rclpy.try_shutdown()
+        _try_shutdown()
         return 0
     except Exception as exc:
         if not rclpy.ok():  # Ctrl-C shut the context down under the constructor
             return 0
         print(f"error: {exc or type(exc).__name__}", file=sys.stderr)
-        rclpy.try_shutdown()
+        _try_shutdown()
         return 1
     executor, _name = make_executor()
     # What exists now (numpy, scipy, the node) lives as long as the process: out of the
@@ -115,5 +125,5 @@ def _build_and_spin(
         getattr(node, "shutdown", lambda: None)()
         executor.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown()
+        _try_shutdown()
     return 0
