@@ -168,7 +168,8 @@ def _finish(child, timeout_s=120.0):
 @pytest.mark.multiprocess
 @pytest.mark.parametrize("head_start_s", [2.5, 0.0])  # one run stepping, or both starting
 def test_two_runs_on_one_domain_never_both_succeed_silently(head_start_s):
-    args = ["--duration", "10", "--json", *RUN_240]  # long enough to be stepping at the second
+    duration_s = 10.0  # long enough to be stepping when the second starts
+    args = ["--duration", str(duration_s), "--json", *RUN_240]
     first = _run(args)
     time.sleep(head_start_s)
     second = _run(args)
@@ -180,9 +181,9 @@ def test_two_runs_on_one_domain_never_both_succeed_silently(head_start_s):
         assert line.startswith("omnicrawler run: error: ") and "Traceback" not in err
     for code, out, _err in results:
         assert code in (0, 1)
-        if code == 0:  # the run that went on alone is right: 4 s at 0.1 m/s
+        if code == 0:  # the run that went on alone is right: the whole run at 0.1 m/s
             report = json.loads(out)
-            assert report["climbed_m"] == pytest.approx(0.4, abs=0.02)
+            assert report["climbed_m"] == pytest.approx(0.1 * duration_s, abs=0.02)
 
 
 @pytest.mark.ros
