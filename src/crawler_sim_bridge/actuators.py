@@ -334,7 +334,9 @@ class EncoderBank:
     """Incremental encoders: positions in whole counts, velocity = count difference over a window.
 
     `push` the true angles once per physics step (before it); `velocity_to` the newest quantised
-    reading gives (reading − reading one window ago) / window (rad/s).
+    reading gives (reading − reading one window ago) / window (rad/s). The window keeps the true
+    angles and quantises the one it reads: the same counts as quantising every step, at one
+    quantisation per read instead of per physics step.
     """
 
     def __init__(self, counts_per_rev: np.ndarray, window_steps: int, dt: float) -> None:
@@ -346,12 +348,13 @@ class EncoderBank:
 
     def reset(self, angle_rad: np.ndarray) -> None:
         """Fill the window with ``angle_rad`` (at rest)."""
-        self._ring[:] = quantise(np.asarray(angle_rad, dtype=float), self.counts_per_rev)
+        self._ring[:] = np.asarray(angle_rad, dtype=float)
 
-    def push(self, angle_rad: np.ndarray) -> None:
-        self._ring[self._head] = quantise(angle_rad, self.counts_per_rev)
+    def push(self, angle_rad: Sequence[float]) -> None:
+        self._ring[self._head] = angle_rad
         self._head = (self._head + 1) % self.window
 
     def velocity_to(self, position_rad: np.ndarray) -> np.ndarray:
         """Windowed velocity ending at the quantised ``position_rad`` (rad/s)."""
-        return (position_rad - self._ring[self._head]) / (self.window * self.dt)
+        oldest = quantise(self._ring[self._head], self.counts_per_rev)
+        return (position_rad - oldest) / (self.window * self.dt)
