@@ -22,12 +22,9 @@ gives module_sync the same solution's incline and load shares.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
-
-import numpy as np
-from scipy.spatial.transform import Rotation
 
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec, resolve
@@ -117,6 +114,17 @@ class ClampingStatus:
     message: str
 
 
+def world_up_in_body(orientation: Sequence[float]) -> tuple[float, float, float]:
+    """World z in body coordinates, (x_b·ẑ, y_b·ẑ, z_b·ẑ): the bottom row of the rotation matrix
+    (body → world) of the quaternion (x, y, z, w), normalised first. The closed form of
+    ``Rotation.from_quat(q).as_matrix()[2]`` with scipy's operation order (the same floats), at
+    a tenth of its cost for one quaternion."""
+    x, y, z, w = (float(v) for v in orientation)
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
+    return 2.0 * (x * z - y * w), 2.0 * (y * z + x * w), -x * x - y * y + z * z + w * w
+
+
 def pipe_attitude_deg(imu: ImuState) -> tuple[float, float]:
     """(incline, roll) in deg of the pipe the robot is in, from its IMU orientation alone.
 
@@ -124,18 +132,18 @@ def pipe_attitude_deg(imu: ImuState) -> tuple[float, float]:
     x_b (0 = wall A up, i.e. module 2's wall B at the bottom; the sense of
     `crawler_msgs_py.messages.roll_about_axis`), with x_b, y_b, z_b the body axes in world.
     """
-    rot = Rotation.from_quat(imu.orientation).as_matrix()
-    up = rot[2]  # world z in body coordinates: (x_b·ẑ, y_b·ẑ, z_b·ẑ)
-    incline = math.degrees(math.asin(float(np.clip(up[0], -1.0, 1.0))))
-    return incline, math.degrees(math.atan2(float(up[1]), float(up[2])))
+    up_x, up_y, up_z = world_up_in_body(imu.orientation)
+    incline = math.degrees(math.asin(min(max(up_x, -1.0), 1.0)))
+    return incline, math.degrees(math.atan2(up_y, up_z))
 
 
 def pipe_diameter_m(robot: RobotParams, state: RobotState) -> float:
     """Pipe diameter (m) from the J1..J4 angles: d + L · mean |sin qj|, clipped to
     ``robot.pipe_diameter_range_m``."""
-    bend = float(np.mean(np.abs(np.sin(state.position[_PASSIVE]))))
+    pos = state.position.tolist()
+    bend = sum([abs(math.sin(pos[i])) for i in _PASSIVE], -0.0) / len(_PASSIVE)  # numpy's order
     lo, hi = robot.pipe_diameter_range_m
-    return float(np.clip(robot.module_diameter_m + robot.link_length_m * bend, lo, hi))
+    return min(max(robot.module_diameter_m + robot.link_length_m * bend, lo), hi)
 
 
 class ClampingScheduler:
@@ -143,8 +151,10 @@ class ClampingScheduler:
 
     def __init__(self, robot: RobotParams, config: ClampingConfig) -> None:
         self.robot, self.config = robot, config
-        self._target = np.zeros(len(SEA_JOINTS))
-        self._setpoint: np.ndarray | None = None
+        self._target: tuple[float, ...] = (0.0,) * len(SEA_JOINTS)
+        self._setpoint: tuple[float, ...] | None = None
+        self._out: SeaSetpoint | None = None  # the last update's, while the setpoint stays
+        self._out_nm: tuple[float, ...] = ()
         self._last_s: float | None = None
         self._solved_s = -math.inf
         self.status = ClampingStatus(None, None, False, "no solve yet")
@@ -171,17 +181,17 @@ class ClampingScheduler:
         incline, roll = (round(a, 1) for a in pipe_attitude_deg(imu))
         diameter = round(pipe_diameter_m(self.robot, state), 4)  # cached LP per 0.1 mm and 0.1°
         case = PipeCase(diameter, c.design_mu / c.margin, incline, roll)
-        springs = state.effort[_SPRINGS]
+        springs = state.effort[_SPRINGS].tolist()
         result = solve_sea(
             self.robot,
             case,
-            (float(springs[0]), float(springs[1])),
+            (springs[0], springs[1]),
             c.torque_bound_nm,
             min_normal_n=c.min_normal_n,
             diagnose=False,
         )
         if result.feasible and result.torque_nm is not None:
-            self._target = np.array(result.torque_nm[1:3])
+            self._target = tuple(float(t) for t in result.torque_nm[1:3])
             self.status = ClampingStatus(case, result, True, "ok")
         else:
             message = (
@@ -198,17 +208,24 @@ class ClampingScheduler:
         ``rate_nm_per_s``. Until the first feasible solve they hold the measured SEA torques
         (the clamping is kept, never dropped)."""
         if self._setpoint is None or self._last_s is None:
-            measured = np.clip(state.effort[_SEAS], 0.0, self.config.torque_bound_nm)
+            bound = self.config.torque_bound_nm
+            measured = tuple(min(max(t, 0.0), bound) for t in state.effort[_SEAS].tolist())
             self._setpoint, self._target, self._last_s = measured, measured, now_s
         if now_s - self._solved_s >= self.config.period_s - _TIME_TOL_S:
             self._solved_s = now_s
             first = self.status.result is None
             if self.solve(state, imu).feasible and first:
-                self._setpoint = self._target.copy()
+                self._setpoint = self._target
         step = self.config.rate_nm_per_s * max(now_s - self._last_s, 0.0)
         self._last_s = now_s
-        self._setpoint = self._setpoint + np.clip(self._target - self._setpoint, -step, step)
-        return SeaSetpoint(effort=self._setpoint.copy())
+        setpoint = tuple(
+            sp + min(max(t - sp, -step), step)
+            for sp, t in zip(self._setpoint, self._target, strict=True)
+        )
+        self._setpoint = setpoint
+        if self._out is None or setpoint != self._out_nm:  # the same setpoint: the same message
+            self._out, self._out_nm = SeaSetpoint(effort=setpoint), setpoint
+        return self._out
 
     def load(self) -> tuple[float, tuple[float, float, float]] | None:
         """(incline deg, load share per module) of the last feasible solution — module_sync's
@@ -217,6 +234,6 @@ class ClampingScheduler:
         result = self.status.result
         if result is None or result.normal_n is None:
             return None
-        normal = np.asarray(result.normal_n, dtype=float)
-        share = normal / normal.max()
-        return result.case.incline_deg, (float(share[0]), float(share[1]), float(share[2]))
+        normal = [float(n) for n in result.normal_n]
+        top = max(normal)
+        return result.case.incline_deg, (normal[0] / top, normal[1] / top, normal[2] / top)

@@ -4,6 +4,7 @@ traction flags from the drive efforts and speeds (docs/control.md "Module synchr
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,56 +26,75 @@ class SyncGains:
     max_lag_rad: float
 
 
+def ordered_sum(values: Sequence[float]) -> float:
+    """The sum of ``values`` in order, as numpy sums a few floats (−0.0 + x is x, so the first
+    term is exactly numpy's first term, −0.0 included)."""
+    return sum(values, -0.0)
+
+
 class CrossCoupledSync:
-    """n axes following one integrated reference rate, each also held to the others' mean."""
+    """n axes following one integrated reference rate, each also held to the others' mean.
+
+    Per-sample arithmetic is on plain floats (a few axes: numpy's per-call cost dominates)."""
 
     def __init__(self, n: int, gains: SyncGains) -> None:
         self.n = n
         self.gains = gains
         self._ref = 0.0
-        self._offset = np.zeros(n)
-        self._active = np.ones(n, dtype=bool)
+        self._offset = [0.0] * n
+        self._active = [True] * n
 
-    def reset(self, positions: np.ndarray) -> None:
+    def reset(self, positions: Sequence[float]) -> None:
         """Anchor the reference at the current positions (all axes in sync, all active)."""
-        p = np.asarray(positions, dtype=float)
-        self._offset = p - p.mean()
-        self._ref = float(p.mean())
-        self._active = np.ones(self.n, dtype=bool)
+        p = [float(x) for x in positions]
+        mean = ordered_sum(p) / len(p)
+        self._offset = [x - mean for x in p]
+        self._ref = mean
+        self._active = [True] * self.n
 
-    def progress(self, positions: np.ndarray) -> np.ndarray:
+    def progress(self, positions: Sequence[float]) -> np.ndarray:
         """Per-axis progress (positions minus the anchored offsets), rad."""
-        return np.asarray(positions, dtype=float) - self._offset
+        return np.array(self._progress(positions))
 
-    def spread(self, positions: np.ndarray) -> float:
+    def _progress(self, positions: Sequence[float]) -> list[float]:
+        return [float(x) - o for x, o in zip(positions, self._offset, strict=True)]
+
+    def spread(self, positions: Sequence[float]) -> float:
         """Largest progress difference between active axes, rad."""
-        q = self.progress(positions)[self._active]
-        return float(q.max() - q.min()) if q.size else 0.0
+        q = [x for x, a in zip(self._progress(positions), self._active, strict=True) if a]
+        return max(q) - min(q) if q else 0.0
 
     def update(
-        self, rate_ref: float, positions: np.ndarray, active: np.ndarray, dt: float
+        self, rate_ref: float, positions: Sequence[float], active: Sequence[bool], dt: float
     ) -> np.ndarray:
         """Rate commands (rad/s) for ``positions`` (rad); inactive axes get ``rate_ref``."""
         g = self.gains
-        act = np.asarray(active, dtype=bool).copy()
-        if not act.any():
-            act[:] = True
-        q = self.progress(positions)
-        kept = act & self._active
-        if kept.any():  # an axis that grips again restarts level with the ones that kept grip
-            for i in np.flatnonzero(act & ~self._active):
-                self._offset[i] += q[i] - q[kept].mean()
+        act = [bool(a) for a in active]
+        if not any(act):
+            act = [True] * self.n
+        q = self._progress(positions)
+        kept = [x for x, a, was in zip(q, act, self._active, strict=True) if a and was]
+        if kept:  # an axis that grips again restarts level with the ones that kept grip
+            level = ordered_sum(kept) / len(kept)
+            for i, (a, was) in enumerate(zip(act, self._active, strict=True)):
+                if a and not was:
+                    self._offset[i] += q[i] - level
         self._active = act
-        q = self.progress(positions)
-        n_act = int(act.sum())
-        total = float(q[act].sum())
+        q = self._progress(positions)
+        n_act = sum(act)
+        total = ordered_sum([x for x, a in zip(q, act, strict=True) if a])
         mean = total / n_act
         self._ref = min(max(self._ref + rate_ref * dt, mean - g.max_lag_rad), mean + g.max_lag_rad)
-        lead = q - (total - q) / (n_act - 1) if n_act > 1 else np.zeros(self.n)
-        fb = g.k_track * (self._ref - q) - g.k_couple * lead
-        fb = np.minimum(np.maximum(fb, -g.max_correction_radps), g.max_correction_radps)
-        rates = np.where(act, rate_ref + fb, float(rate_ref))
-        return rates
+        cap = g.max_correction_radps
+        rates = []
+        for x, a in zip(q, act, strict=True):
+            if not a:
+                rates.append(float(rate_ref))
+                continue
+            lead = x - (total - x) / (n_act - 1) if n_act > 1 else 0.0
+            fb = g.k_track * (self._ref - x) - g.k_couple * lead
+            rates.append(rate_ref + min(max(fb, -cap), cap))
+        return np.array(rates)
 
 
 @dataclass(frozen=True)
@@ -111,20 +131,20 @@ class TractionMonitor:
     def __init__(self, config: SlipConfig, n: int = _N) -> None:
         self.config = config
         self.n = n
-        self.active = np.ones(n, dtype=bool)
-        self._timer = np.zeros(n)
+        self.active = [True] * n
+        self._timer = [0.0] * n
 
     def reset(self) -> None:
         """All modules gripping again."""
-        self.active[:] = True
-        self._timer[:] = 0.0
+        self.active = [True] * self.n
+        self._timer = [0.0] * self.n
 
     def update(
         self,
-        effort_nm: np.ndarray,
-        speed_radps: np.ndarray,
+        effort_nm: Sequence[float],
+        speed_radps: Sequence[float],
         dt: float,
-        share: np.ndarray | None = None,
+        share: Sequence[float] | None = None,
     ) -> np.ndarray:
         """Per-module traction mask after one step (effort Nm, speed rad/s, dt s).
 
@@ -134,25 +154,40 @@ class TractionMonitor:
         below ``min_share`` × the largest (0 always) gets no effort verdict and is left out of
         the others' mean.
         """
-        c = self.config
-        raw = np.abs(np.asarray(effort_nm, dtype=float))
-        s = np.ones(self.n) if share is None else np.asarray(share, dtype=float)
-        judged = s > max(c.min_share * s.max(), 0.0)
-        eff = np.where(judged, raw * s[judged].mean() / np.where(judged, s, 1.0), 0.0)
-        count = np.maximum(judged.sum() - judged, 1)
-        spd = np.asarray(speed_radps, dtype=float)
-        others_eff = (eff.sum() - eff) / count
-        others_spd = (spd.sum() - spd) / (self.n - 1)
-        ratio = np.where(self.active, c.effort_ratio, c.recover_ratio)
-        loaded = raw.sum() >= c.min_total_effort_nm
-        low = judged & (eff < ratio * others_eff)
-        bad = (spd - others_spd > c.overspeed_radps) | (loaded & low)
-        # bad while active, or good while flagged, counts toward a change of state
-        self._timer = np.where(bad == self.active, self._timer + dt, 0.0)
-        limit = np.where(self.active, c.detect_time_s, c.recover_time_s)
-        flip = self._timer >= limit
-        self.active = self.active ^ flip
-        self._timer[flip] = 0.0
-        if not self.active.any():
-            self.active[int(np.argmax(raw))] = True
-        return self.active.copy()
+        return np.array(self.step(effort_nm, speed_radps, dt, share))
+
+    def step(
+        self,
+        effort_nm: Sequence[float],
+        speed_radps: Sequence[float],
+        dt: float,
+        share: Sequence[float] | None = None,
+    ) -> list[bool]:
+        """:meth:`update` as a list (for callers on plain floats)."""
+        c, n = self.config, self.n
+        raw = [abs(float(e)) for e in effort_nm]
+        s = [1.0] * n if share is None else [float(x) for x in share]
+        threshold = max(c.min_share * max(s), 0.0)
+        judged = [x > threshold for x in s]
+        judged_s = [x for x, j in zip(s, judged, strict=True) if j]
+        scale = ordered_sum(judged_s) / len(judged_s) if judged_s else 0.0
+        eff = [r * scale / x if j else 0.0 for r, x, j in zip(raw, s, judged, strict=True)]
+        n_judged = len(judged_s)
+        spd = [float(v) for v in speed_radps]
+        eff_sum, spd_sum = ordered_sum(eff), ordered_sum(spd)
+        loaded = ordered_sum(raw) >= c.min_total_effort_nm
+        active, timer = self.active, self._timer
+        for i in range(n):
+            was = active[i]
+            others_eff = (eff_sum - eff[i]) / max(n_judged - judged[i], 1)
+            others_spd = (spd_sum - spd[i]) / (n - 1)
+            ratio = c.effort_ratio if was else c.recover_ratio
+            low = judged[i] and eff[i] < ratio * others_eff
+            bad = spd[i] - others_spd > c.overspeed_radps or (loaded and low)
+            # bad while active, or good while flagged, counts toward a change of state
+            timer[i] = timer[i] + dt if bad == was else 0.0
+            if timer[i] >= (c.detect_time_s if was else c.recover_time_s):
+                active[i], timer[i] = not was, 0.0
+        if not any(active):
+            active[raw.index(max(raw))] = True
+        return list(active)

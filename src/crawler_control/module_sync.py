@@ -36,21 +36,27 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
-import numpy as np
-
-from crawler_control.drive_sync import CrossCoupledSync, SlipConfig, SyncGains, TractionMonitor
+from crawler_control.drive_sync import (
+    CrossCoupledSync,
+    SlipConfig,
+    SyncGains,
+    TractionMonitor,
+    ordered_sum,
+)
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec, from_fields, resolve
 from crawler_msgs_py.messages import BodyCommand, ModuleCommand, RobotState
-from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, MODULES, ROLL_JOINTS
+from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, MODULES, ROLL_JOINTS
 
 _N = len(MODULES)
 # per module m1..m3: index into ModuleCommand arrays, and into RobotState arrays
-_LEFT = [DRIVE_JOINTS.index(f"{m}_drive_left") for m in MODULES]
-_RIGHT = [DRIVE_JOINTS.index(f"{m}_drive_right") for m in MODULES]
+_LEFT = [MODULE_ACTUATORS.index(f"{m}_drive_left") for m in MODULES]
+_RIGHT = [MODULE_ACTUATORS.index(f"{m}_drive_right") for m in MODULES]
 _STATE_LEFT = [ALL_JOINTS.index(f"{m}_drive_left") for m in MODULES]
 _STATE_RIGHT = [ALL_JOINTS.index(f"{m}_drive_right") for m in MODULES]
 _STATE_ROLL = [ALL_JOINTS.index(j) for j in ROLL_JOINTS]
+_ROLL = [MODULE_ACTUATORS.index(j) for j in ROLL_JOINTS]  # into ModuleCommand arrays
+_ALL_ACTIVE = (True,) * _N
 
 
 def roll_joint_per_body_rate(pipe_diameter_m: float, module_diameter_m: float) -> float:
@@ -288,7 +294,7 @@ class ModuleSync:
         self._drive = CrossCoupledSync(_N, config.drive)
         self._roll = CrossCoupledSync(_N, config.roll)
         self._traction = TractionMonitor(config.slip)
-        self._side_offset = np.zeros(_N)
+        self._side_offset = [0.0] * _N
         self._cmd = BodyCommand()
         self._cmd_time: float | None = None
         self._override: float | None = None
@@ -377,10 +383,12 @@ class ModuleSync:
             return self.hold(f"joint_states stale ({now_s - state.stamp_s:.3f} s old)")
         if self._last_stamp is not None and state.stamp_s <= self._last_stamp:
             return self._last_out  # repeated sample: nothing new to act on
-        pos, vel, eff = state.position, state.velocity, state.effort
-        roll_pos = pos[_STATE_ROLL]
-        module_pos = 0.5 * (pos[_STATE_LEFT] + pos[_STATE_RIGHT])
-        side = pos[_STATE_LEFT] - pos[_STATE_RIGHT]
+        # plain floats: on a dozen values numpy's per-call cost is most of the work
+        pos, vel, eff = state.position.tolist(), state.velocity.tolist(), state.effort.tolist()
+        sides = list(zip(_STATE_LEFT, _STATE_RIGHT, strict=True))
+        roll_pos = [pos[i] for i in _STATE_ROLL]
+        module_pos = [0.5 * (pos[left] + pos[right]) for left, right in sides]
+        side = [pos[left] - pos[right] for left, right in sides]
         gap = self._safe_reason is not None or (
             self._last_stamp is not None and state.stamp_s - self._last_stamp > c.state_timeout_s
         )
@@ -390,56 +398,53 @@ class ModuleSync:
             self._drive.reset(module_pos)
             self._roll.reset(roll_pos)
             self._traction.reset()
-            self._side_offset = side.copy()
+            self._side_offset = list(side)
             self._safe_reason = None
 
         crawl, body_roll = self.references(now_s)
-        before = self._traction.active.copy()
-        effort = 0.5 * (np.abs(eff[_STATE_LEFT]) + np.abs(eff[_STATE_RIGHT]))
-        speed = 0.5 * (vel[_STATE_LEFT] + vel[_STATE_RIGHT])
-        active = self._traction.update(effort, speed, dt, np.asarray(c.load_share, float))
-        self._side_offset[active & ~before] = side[active & ~before]
+        before = list(self._traction.active)
+        effort = [0.5 * (abs(eff[left]) + abs(eff[right])) for left, right in sides]
+        speed = [0.5 * (vel[left] + vel[right]) for left, right in sides]
+        active = self._traction.step(effort, speed, dt, c.load_share)
+        for i in range(_N):
+            if active[i] and not before[i]:
+                self._side_offset[i] = side[i]
 
         rate = crawl / c.sprocket_radius_m
-        module_rate = self._drive.update(rate, module_pos, active, dt)
-        weights = np.asarray(c.load_share, dtype=float)
-        gripping = float(weights[active].sum())
+        module_rate = self._drive.update(rate, module_pos, active, dt).tolist()
+        weights = [float(w) for w in c.load_share]
+        gripping = ordered_sum([w for w, a in zip(weights, active, strict=True) if a])
         if gripping <= 0.0:
-            weights, gripping = np.ones(_N), float(active.sum())
+            weights, gripping = [1.0] * _N, float(sum(active))
         # Load balancing: the chain is rigid, so equal rate commands leave the split of the load
         # to the history of the boards' velocity integrators (modules can even push against
         # each other). A module carrying less than its share is asked a little faster, which
         # winds its board's integrator up, and vice versa. A flagged module is asked for the
         # share it would carry: lifted, its chain just runs a little faster (no effort); gripping
         # again, it takes up load and the traction monitor clears it.
-        signed = 0.5 * (eff[_STATE_LEFT] + eff[_STATE_RIGHT])
-        balance = c.k_load * (weights / gripping * signed[active].sum() - signed)
-        cap = c.drive.max_correction_radps
-        module_rate = module_rate + np.clip(balance, -cap, cap)
-        share = weights * active / gripping
-        side_fb = 0.5 * c.k_side * (side - self._side_offset)
-        drive_vel = np.zeros(len(DRIVE_JOINTS))
-        drive_vel[_LEFT] = module_rate - side_fb
-        drive_vel[_RIGHT] = module_rate + side_fb
-        drive_vel = np.clip(drive_vel, -c.max_drive_speed_radps, c.max_drive_speed_radps)
+        signed = [0.5 * (eff[left] + eff[right]) for left, right in sides]
+        carried = ordered_sum([x for x, a in zip(signed, active, strict=True) if a])
+        cap, vmax = c.drive.max_correction_radps, c.max_drive_speed_radps
+        ff_scale = c.load_n * c.sprocket_radius_m
+        velocity = [0.0] * len(MODULE_ACTUATORS)
+        effort_ff = [0.0] * len(MODULE_ACTUATORS)
+        for i in range(_N):
+            balance = c.k_load * (weights[i] / gripping * carried - signed[i])
+            module_rate_i = module_rate[i] + min(max(balance, -cap), cap)
+            side_fb = 0.5 * c.k_side * (side[i] - self._side_offset[i])
+            velocity[_LEFT[i]] = min(max(module_rate_i - side_fb, -vmax), vmax)
+            velocity[_RIGHT[i]] = min(max(module_rate_i + side_fb, -vmax), vmax)
+            share = weights[i] / gripping if active[i] else 0.0
+            effort_ff[_LEFT[i]] = effort_ff[_RIGHT[i]] = ff_scale * share / c.motors_per_module
 
         roll_rate = roll_joint_per_body_rate(c.pipe_diameter_m, c.module_diameter_m) * body_roll
-        roll_vel = np.clip(
-            self._roll.update(roll_rate, roll_pos, np.ones(_N, dtype=bool), dt),
-            -c.max_roll_speed_radps,
-            c.max_roll_speed_radps,
-        )
-
-        ff_module = c.load_n * c.sprocket_radius_m * share / c.motors_per_module
-        eff_ff = np.zeros(len(DRIVE_JOINTS))
-        eff_ff[_LEFT] = ff_module
-        eff_ff[_RIGHT] = ff_module
+        rmax = c.max_roll_speed_radps
+        roll_vel = self._roll.update(roll_rate, roll_pos, _ALL_ACTIVE, dt).tolist()
+        for i, v in zip(_ROLL, roll_vel, strict=True):
+            velocity[i] = min(max(v, -rmax), rmax)
 
         self._spreads = (self._drive.spread(module_pos), self._roll.spread(roll_pos))
-        self._last_out = ModuleCommand(
-            velocity=np.concatenate([drive_vel, roll_vel]),
-            effort=np.concatenate([eff_ff, np.zeros(_N)]),
-        )
+        self._last_out = ModuleCommand(velocity=velocity, effort=effort_ff)
         return self._last_out
 
     def tick(self, now_s: float) -> ModuleCommand | None:

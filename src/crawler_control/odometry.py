@@ -57,7 +57,7 @@ no curvature correction is made.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -73,10 +73,11 @@ from crawler_msgs_py.odometry import OdometryState
 _LEFT = [ALL_JOINTS.index(f"{m}_drive_left") for m in MODULES]
 _RIGHT = [ALL_JOINTS.index(f"{m}_drive_right") for m in MODULES]
 _JOINTS = [ALL_JOINTS.index(j) for j in PASSIVE_JOINTS]
+_SIDES = list(zip(_LEFT, _RIGHT, strict=True))
 #: The side of each module's wall contact along base_link's z, in units of D/2.
-_WALL_SIDE = np.array([1.0, -1.0, 1.0])
+_WALL_SIDE = (1.0, -1.0, 1.0)
 #: Weights of the modules in the distance (module 2 as much as modules 1 and 3 together).
-_WEIGHTS = np.array([1.0, 2.0, 1.0])
+_WEIGHTS = (1.0, 2.0, 1.0)
 
 ODOMETRY_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec(
@@ -211,7 +212,7 @@ def pipe_direction(robot: RobotParams, state: RobotState) -> np.ndarray:
     return np.array([math.cos(tilt), 0.0, math.sin(tilt)])
 
 
-def _matrix(q: np.ndarray) -> np.ndarray:
+def _matrix(q: Sequence[float]) -> np.ndarray:
     """The rotation matrix (body → world) of the quaternion ``q`` (x, y, z, w)."""
     x, y, z, w = q
     return np.array(
@@ -223,7 +224,12 @@ def _matrix(q: np.ndarray) -> np.ndarray:
     )
 
 
-def _turn_y(q0: np.ndarray, q1: np.ndarray) -> float:
+def _dot(w: Sequence[float], v: Sequence[float]) -> float:
+    """w · v of three, in numpy's order (exactly ``np.dot`` for the small-integer weights)."""
+    return w[0] * v[0] + w[1] * v[1] + w[2] * v[2]
+
+
+def _turn_y(q0: Sequence[float], q1: Sequence[float]) -> float:
     """The rotation from orientation ``q0`` to ``q1`` about ``q0``'s body y axis, rad (the y
     component of the rotation vector of q0⁻¹ q1)."""
     ax, ay, az, aw = -q0[0], -q0[1], -q0[2], q0[3]
@@ -249,8 +255,8 @@ class PipeOdometry:
         self._axis_m: np.ndarray | None = None  # the pipe axis point abreast of base_link, odom
         self._heading: np.ndarray | None = None  # the pipe direction in odom at the last sample
         self._direction = np.array([1.0, 0.0, 0.0])  # ... in base_link
-        self._track_m: np.ndarray | None = None  # the modules' track travel at the last sample
-        self._q: np.ndarray | None = None  # body orientation at the last sample (x, y, z, w)
+        self._track_m: list[float] | None = None  # the modules' track travel at the last sample
+        self._q: list[float] | None = None  # body orientation at the last sample (x, y, z, w)
         self._last: OdometryEstimate | None = None
 
     @property
@@ -264,23 +270,29 @@ class PipeOdometry:
         last = self._last
         if last is not None and state.stamp_s <= last.stamp_s:
             return last
-        c, r = self.config, self.robot.sprocket_radius_m
-        pos, vel = state.position, state.velocity
-        track = 0.5 * r * (pos[_LEFT] + pos[_RIGHT])
+        # plain floats for the per-module values (numpy's per-call cost dominates on three)
+        c, half_r = self.config, 0.5 * self.robot.sprocket_radius_m
+        pos, vel = state.position.tolist(), state.velocity.tolist()
+        track = [half_r * (pos[i] + pos[j]) for i, j in _SIDES]
         fresh = imu is not None and abs(state.stamp_s - imu.stamp_s) <= c.imu_timeout_s
-        q = imu.orientation if imu is not None and fresh else self._q
+        q = imu.orientation.tolist() if imu is not None and fresh else self._q
         omega = imu.angular_velocity if imu is not None and fresh else np.zeros(3)
         diameter = pipe_diameter_m(self.robot, state)
-        wall = 0.5 * diameter * _WALL_SIDE
+        wall = [0.5 * diameter * side for side in _WALL_SIDE]
         direction = pipe_direction(self.robot, state)
-        speed = 0.5 * r * (vel[_LEFT] + vel[_RIGHT]) - float(omega[1]) * wall
-        median = sorted(speed.tolist())[1]
-        gripping = np.abs(speed - median) <= c.speed_tolerance_mps
-        w = _WEIGHTS * gripping
+        omega_y = float(omega[1])
+        speed = [
+            half_r * (vel[i] + vel[j]) - omega_y * z for (i, j), z in zip(_SIDES, wall, strict=True)
+        ]
+        median = sorted(speed)[1]
+        gripping = [abs(v - median) <= c.speed_tolerance_mps for v in speed]
+        w = [weight if grip else 0.0 for weight, grip in zip(_WEIGHTS, gripping, strict=True)]
+        w_sum = w[0] + w[1] + w[2]
         step = 0.0
         if self._track_m is not None:
             turn = _turn_y(self._q, q) if q is not None and self._q is not None else 0.0
-            step = float(w @ (track - self._track_m - turn * wall)) / float(w.sum())
+            moved = [t - t0 - turn * z for t, t0, z in zip(track, self._track_m, wall, strict=True)]
+            step = _dot(w, moved) / w_sum
         if q is not None:
             rot = _matrix(q)
             heading = rot @ direction
@@ -293,7 +305,7 @@ class PipeOdometry:
             self._heading = heading
         self._distance_m += step
         self._travelled_m += abs(step)
-        if not gripping.all():
+        if not all(gripping):
             self._slip_m += abs(step)
         self._track_m, self._q, self._direction = track, q, direction
         self._last = OdometryEstimate(
@@ -303,9 +315,9 @@ class PipeOdometry:
             self._slip_m,
             self._position_m,
             np.array([0.0, 0.0, 0.0, 1.0]) if q is None else np.array(q, dtype=float),
-            float(w @ speed) / float(w.sum()),
+            _dot(w, speed) / w_sum,
             np.array(omega, dtype=float),
-            (bool(gripping[0]), bool(gripping[1]), bool(gripping[2])),
+            (gripping[0], gripping[1], gripping[2]),
             fresh,
         )
         return self._last

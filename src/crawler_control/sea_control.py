@@ -38,7 +38,7 @@ from the robot, the others those of ``config/sea_torque_controller.yaml``);
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -278,12 +278,12 @@ class SeaTorqueController:
         self._axes = [SeaAxis(config.gains, config.limits) for _ in SEA_JOINTS]
         self._setpoint = np.zeros(len(SEA_JOINTS))
         self._setpoint_given = False
-        self._found_nm: np.ndarray | None = None  # the torque measured at the first sample
+        self._found_nm: list[float] | None = None  # the torque measured at the first sample
         self._fault: str | None = None
         self._safe: str | None = "no joint_states yet"
         self._last_stamp: float | None = None
-        self._torque = np.zeros(len(SEA_JOINTS))
-        self._deflection = np.zeros(len(SEA_JOINTS))
+        self._torque = [0.0] * len(SEA_JOINTS)
+        self._deflection = [0.0] * len(SEA_JOINTS)
         self._last_out = SeaCommand.zero()
         self._e_stop = False
 
@@ -318,7 +318,7 @@ class SeaTorqueController:
 
     @property
     def status(self) -> SeaStatus:
-        def pair(values: np.ndarray) -> tuple[float, float]:
+        def pair(values: Sequence[float]) -> tuple[float, float]:
             return float(values[0]), float(values[1])
 
         return SeaStatus(
@@ -329,12 +329,16 @@ class SeaTorqueController:
             pair(self._deflection),
         )
 
-    def measure(self, state: RobotState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def measure(self, state: RobotState) -> tuple[list[float], list[float], list[float]]:
         """(torque Nm, torque rate Nm/s, deflection rad) of J2, J3 from the encoders."""
         k = self.config.stiffness_nm_per_rad
-        pos, vel = state.position, state.velocity
-        deflection = pos[_MOTOR] - pos[_JOINT] - np.asarray(self.config.deflection_offset_rad)
-        return k * deflection, k * (vel[_MOTOR] - vel[_JOINT]), deflection
+        pos, vel = state.position.tolist(), state.velocity.tolist()
+        deflection = [
+            pos[m] - pos[j] - offset
+            for m, j, offset in zip(_MOTOR, _JOINT, self.config.deflection_offset_rad, strict=True)
+        ]
+        rate = [k * (vel[m] - vel[j]) for m, j in zip(_MOTOR, _JOINT, strict=True)]
+        return [k * d for d in deflection], rate, deflection
 
     def update(self, state: RobotState, now_s: float) -> SeaCommand:
         """One control step on a joint-state sample; ``now_s`` is the node clock (s)."""
@@ -342,7 +346,7 @@ class SeaTorqueController:
         torque, rate, deflection = self.measure(state)
         self._torque, self._deflection = torque, deflection
         if self._found_nm is None:
-            self._found_nm = torque.copy()
+            self._found_nm = list(torque)
         if self._fault is None:
             over = [
                 f"{j}: |τ| = {abs(t):.3f} Nm > torque_limit_nm {lim.torque_limit_nm}"
@@ -375,12 +379,13 @@ class SeaTorqueController:
                 axis.reset(float(t))
             self._safe = None
             if not self._setpoint_given:  # hold what is there until someone asks for a torque
-                self._setpoint = torque.copy()
+                self._setpoint = np.array(torque)
+        setpoint = self._setpoint.tolist()
         out = [
-            axis.update(float(sp), float(t), float(r), dt)
-            for axis, sp, t, r in zip(self._axes, self._setpoint, torque, rate, strict=True)
+            axis.update(sp, t, r, dt)
+            for axis, sp, t, r in zip(self._axes, setpoint, torque, rate, strict=True)
         ]
-        self._last_out = SeaCommand(effort=np.array(out))
+        self._last_out = SeaCommand(effort=out)
         return self._last_out
 
     def tick(self, now_s: float) -> SeaCommand | None:

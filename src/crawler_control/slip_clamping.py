@@ -33,9 +33,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-from scipy.spatial.transform import Rotation
-
+from crawler_control.clamping import world_up_in_body
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec, from_fields, resolve
 from crawler_msgs_py.messages import ImuState, RobotState, SeaSetpoint
@@ -178,8 +176,7 @@ class SlipClamping:
             self._imu_s, self._v_imu = imu.stamp_s, self._v_enc
             return
         self._imu_s = imu.stamp_s
-        rot = Rotation.from_quat(imu.orientation).as_matrix()
-        up_x = self._up_x = float(rot[2, 0])  # x_b · ẑ
+        up_x = self._up_x = world_up_in_body(imu.orientation)[0]  # x_b · ẑ
         accel = float(imu.linear_acceleration[0]) - self.robot.gravity_mps2 * up_x
         leak = (self._v_enc - self._v_imu) / self.config.leak_time_s
         self._v_imu += (accel + leak) * dt
@@ -188,7 +185,9 @@ class SlipClamping:
         """The schedule's setpoints times the boost (clipped to ``bound_nm``) at ``state``'s
         stamp, after the detection on this sample."""
         c, now = self.config, state.stamp_s
-        self._v_enc = float(np.mean(state.velocity[_DRIVES])) * self.robot.sprocket_radius_m
+        vel = state.velocity.tolist()
+        drives = sum([vel[i] for i in _DRIVES], -0.0) / len(_DRIVES)  # numpy's mean, in its order
+        self._v_enc = drives * self.robot.sprocket_radius_m
         dt = 0.0 if self._last_s is None else max(now - self._last_s, 0.0)
         self._last_s = now
         self._first_s = now if self._first_s is None else self._first_s
@@ -213,5 +212,7 @@ class SlipClamping:
             self.peak_boost = max(self.peak_boost, self.boost)
         elif now - self._last_slip_s > c.hold_s:
             self.boost = max(self.boost - c.relax_rate_per_s * dt, 1.0)
-        effort = np.minimum(np.asarray(schedule.effort) * self.boost, bound_nm)
-        return SeaSetpoint(effort=np.maximum(effort, np.asarray(schedule.effort)))
+        if self.boost == 1.0:  # max(min(τ · 1, bound), τ) is τ
+            return schedule
+        scheduled = schedule.effort.tolist()
+        return SeaSetpoint(effort=[max(min(t * self.boost, bound_nm), t) for t in scheduled])
