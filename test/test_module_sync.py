@@ -184,7 +184,7 @@ def monitor_run(efforts, speeds, seconds, monitor=None):
 )
 def test_traction_monitor_table(efforts, speeds, seconds, expected):
     _, mask = monitor_run(efforts, speeds, seconds)
-    assert mask.tolist() == expected
+    assert mask == expected
 
 
 def test_traction_recovers_with_hysteresis():
@@ -214,7 +214,7 @@ def test_traction_verdict_relative_to_load_share(share, efforts, expected):
     monitor = TractionMonitor(BASE.slip)
     for _ in range(round(0.2 / DT)):
         mask = monitor.update(np.array(efforts), np.array([4.0, 4.0, 4.0]), DT, np.array(share))
-    assert mask.tolist() == expected
+    assert mask == expected
 
 
 class RigidChain:

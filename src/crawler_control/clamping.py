@@ -26,6 +26,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from crawler_control.floats import ordered_mean
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec, resolve
 from crawler_model.statics import (
@@ -141,7 +142,7 @@ def pipe_diameter_m(robot: RobotParams, state: RobotState) -> float:
     """Pipe diameter (m) from the J1..J4 angles: d + L · mean |sin qj|, clipped to
     ``robot.pipe_diameter_range_m``."""
     pos = state.position.tolist()
-    bend = sum([abs(math.sin(pos[i])) for i in _PASSIVE], -0.0) / len(_PASSIVE)  # numpy's order
+    bend = ordered_mean([abs(math.sin(pos[i])) for i in _PASSIVE])
     lo, hi = robot.pipe_diameter_range_m
     return min(max(robot.module_diameter_m + robot.link_length_m * bend, lo), hi)
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from crawler_control.floats import ordered_mean, ordered_sum
 from crawler_msgs_py.names import MODULES
 
 _N = len(MODULES)
@@ -26,12 +27,6 @@ class SyncGains:
     max_lag_rad: float
 
 
-def ordered_sum(values: Sequence[float]) -> float:
-    """The sum of ``values`` in order, as numpy sums a few floats (−0.0 + x is x, so the first
-    term is exactly numpy's first term, −0.0 included)."""
-    return sum(values, -0.0)
-
-
 class CrossCoupledSync:
     """n axes following one integrated reference rate, each also held to the others' mean.
 
@@ -47,7 +42,7 @@ class CrossCoupledSync:
     def reset(self, positions: Sequence[float]) -> None:
         """Anchor the reference at the current positions (all axes in sync, all active)."""
         p = [float(x) for x in positions]
-        mean = ordered_sum(p) / len(p)
+        mean = ordered_mean(p)
         self._offset = [x - mean for x in p]
         self._ref = mean
         self._active = [True] * self.n
@@ -75,7 +70,7 @@ class CrossCoupledSync:
         q = self._progress(positions)
         kept = [x for x, a, was in zip(q, act, self._active, strict=True) if a and was]
         if kept:  # an axis that grips again restarts level with the ones that kept grip
-            level = ordered_sum(kept) / len(kept)
+            level = ordered_mean(kept)
             for i, (a, was) in enumerate(zip(act, self._active, strict=True)):
                 if a and not was:
                     self._offset[i] += q[i] - level
@@ -145,7 +140,7 @@ class TractionMonitor:
         speed_radps: Sequence[float],
         dt: float,
         share: Sequence[float] | None = None,
-    ) -> np.ndarray:
+    ) -> list[bool]:
         """Per-module traction mask after one step (effort Nm, speed rad/s, dt s).
 
         ``share`` (relative load share per module, default equal) scales the effort
@@ -154,23 +149,13 @@ class TractionMonitor:
         below ``min_share`` × the largest (0 always) gets no effort verdict and is left out of
         the others' mean.
         """
-        return np.array(self.step(effort_nm, speed_radps, dt, share))
-
-    def step(
-        self,
-        effort_nm: Sequence[float],
-        speed_radps: Sequence[float],
-        dt: float,
-        share: Sequence[float] | None = None,
-    ) -> list[bool]:
-        """:meth:`update` as a list (for callers on plain floats)."""
         c, n = self.config, self.n
         raw = [abs(float(e)) for e in effort_nm]
         s = [1.0] * n if share is None else [float(x) for x in share]
         threshold = max(c.min_share * max(s), 0.0)
         judged = [x > threshold for x in s]
         judged_s = [x for x, j in zip(s, judged, strict=True) if j]
-        scale = ordered_sum(judged_s) / len(judged_s) if judged_s else 0.0
+        scale = ordered_mean(judged_s) if judged_s else 0.0
         eff = [r * scale / x if j else 0.0 for r, x, j in zip(raw, s, judged, strict=True)]
         n_judged = len(judged_s)
         spd = [float(v) for v in speed_radps]

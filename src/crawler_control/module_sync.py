@@ -41,8 +41,8 @@ from crawler_control.drive_sync import (
     SlipConfig,
     SyncGains,
     TractionMonitor,
-    ordered_sum,
 )
+from crawler_control.floats import ordered_sum
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec, from_fields, resolve
 from crawler_msgs_py.messages import BodyCommand, ModuleCommand, RobotState
@@ -52,8 +52,10 @@ _N = len(MODULES)
 # per module m1..m3: index into ModuleCommand arrays, and into RobotState arrays
 _LEFT = [MODULE_ACTUATORS.index(f"{m}_drive_left") for m in MODULES]
 _RIGHT = [MODULE_ACTUATORS.index(f"{m}_drive_right") for m in MODULES]
-_STATE_LEFT = [ALL_JOINTS.index(f"{m}_drive_left") for m in MODULES]
-_STATE_RIGHT = [ALL_JOINTS.index(f"{m}_drive_right") for m in MODULES]
+#: per module, the (left, right) drive into RobotState arrays
+_STATE_SIDES = tuple(
+    (ALL_JOINTS.index(f"{m}_drive_left"), ALL_JOINTS.index(f"{m}_drive_right")) for m in MODULES
+)
 _STATE_ROLL = [ALL_JOINTS.index(j) for j in ROLL_JOINTS]
 _ROLL = [MODULE_ACTUATORS.index(j) for j in ROLL_JOINTS]  # into ModuleCommand arrays
 _ALL_ACTIVE = (True,) * _N
@@ -385,10 +387,9 @@ class ModuleSync:
             return self._last_out  # repeated sample: nothing new to act on
         # plain floats: on a dozen values numpy's per-call cost is most of the work
         pos, vel, eff = state.position.tolist(), state.velocity.tolist(), state.effort.tolist()
-        sides = list(zip(_STATE_LEFT, _STATE_RIGHT, strict=True))
         roll_pos = [pos[i] for i in _STATE_ROLL]
-        module_pos = [0.5 * (pos[left] + pos[right]) for left, right in sides]
-        side = [pos[left] - pos[right] for left, right in sides]
+        module_pos = [0.5 * (pos[left] + pos[right]) for left, right in _STATE_SIDES]
+        side = [pos[left] - pos[right] for left, right in _STATE_SIDES]
         gap = self._safe_reason is not None or (
             self._last_stamp is not None and state.stamp_s - self._last_stamp > c.state_timeout_s
         )
@@ -403,9 +404,9 @@ class ModuleSync:
 
         crawl, body_roll = self.references(now_s)
         before = list(self._traction.active)
-        effort = [0.5 * (abs(eff[left]) + abs(eff[right])) for left, right in sides]
-        speed = [0.5 * (vel[left] + vel[right]) for left, right in sides]
-        active = self._traction.step(effort, speed, dt, c.load_share)
+        effort = [0.5 * (abs(eff[left]) + abs(eff[right])) for left, right in _STATE_SIDES]
+        speed = [0.5 * (vel[left] + vel[right]) for left, right in _STATE_SIDES]
+        active = self._traction.update(effort, speed, dt, c.load_share)
         for i in range(_N):
             if active[i] and not before[i]:
                 self._side_offset[i] = side[i]
@@ -422,7 +423,7 @@ class ModuleSync:
         # winds its board's integrator up, and vice versa. A flagged module is asked for the
         # share it would carry: lifted, its chain just runs a little faster (no effort); gripping
         # again, it takes up load and the traction monitor clears it.
-        signed = [0.5 * (eff[left] + eff[right]) for left, right in sides]
+        signed = [0.5 * (eff[left] + eff[right]) for left, right in _STATE_SIDES]
         carried = ordered_sum([x for x, a in zip(signed, active, strict=True) if a])
         cap, vmax = c.drive.max_correction_radps, c.max_drive_speed_radps
         ff_scale = c.load_n * c.sprocket_radius_m

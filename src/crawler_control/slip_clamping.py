@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from crawler_control.clamping import world_up_in_body
+from crawler_control.floats import ordered_mean
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec, from_fields, resolve
 from crawler_msgs_py.messages import ImuState, RobotState, SeaSetpoint
@@ -186,8 +187,7 @@ class SlipClamping:
         stamp, after the detection on this sample."""
         c, now = self.config, state.stamp_s
         vel = state.velocity.tolist()
-        drives = sum([vel[i] for i in _DRIVES], -0.0) / len(_DRIVES)  # numpy's mean, in its order
-        self._v_enc = drives * self.robot.sprocket_radius_m
+        self._v_enc = ordered_mean([vel[i] for i in _DRIVES]) * self.robot.sprocket_radius_m
         dt = 0.0 if self._last_s is None else max(now - self._last_s, 0.0)
         self._last_s = now
         self._first_s = now if self._first_s is None else self._first_s
