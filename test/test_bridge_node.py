@@ -10,7 +10,6 @@ test_bridge_sim.py.
 """
 
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,6 +30,7 @@ from crawler_msgs_py.messages import (
 from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS, Services, Topics
 from crawler_msgs_py.topics import TOPICS
 from fake_backend import BridgeRig, FakeBackend, spin_until
+from test_control_nodes import undocumented_parameters
 
 pytestmark = pytest.mark.ros
 
@@ -639,6 +639,4 @@ def test_the_state_rate_defaults_to_the_sea_loop_rate_of_robot_yaml(rig):
 
 
 def test_interfaces_doc_lists_every_parameter():
-    doc = (Path(__file__).parents[1] / "docs" / "interfaces.md").read_text()
-    section = doc.split("## Node: bridge\n", 1)[1].split("\n## ", 1)[0]
-    assert [s.name for s in _bridge_specs() if f"`{s.name}`" not in section] == []
+    assert undocumented_parameters("bridge", _bridge_specs(), in_table=False) == []

@@ -411,6 +411,15 @@ def test_yaml_holds_every_parameter_at_its_default(filenames, specs, left_out):
     assert [s.check(s.default) for s in specs] == [None] * len(specs)
 
 
+def undocumented_parameters(node: str, specs, in_table: bool = True) -> list[str]:
+    """The names of ``specs`` that docs/interfaces.md's "## Node: <node>" section does not list:
+    as a table row's first cell (``in_table``), else anywhere in backquotes."""
+    doc = (Path(__file__).parents[1] / "docs" / "interfaces.md").read_text()
+    section = doc.split(f"## Node: {node}\n", 1)[1].split("\n## ", 1)[0]
+    listed = "| `{}` |" if in_table else "`{}`"
+    return [s.name for s in specs if listed.format(s.name) not in section]
+
+
 @pytest.mark.parametrize(
     ("node", "specs"),
     [
@@ -421,9 +430,7 @@ def test_yaml_holds_every_parameter_at_its_default(filenames, specs, left_out):
     ],
 )
 def test_interfaces_doc_lists_node_parameters(node, specs):
-    doc = (Path(__file__).parents[1] / "docs" / "interfaces.md").read_text()
-    section = doc.split(f"## Node: {node}\n", 1)[1].split("\n## ", 1)[0]
-    assert [s.name for s in specs if f"| `{s.name}` |" not in section] == []
+    assert undocumented_parameters(node, specs) == []
 
 
 @pytest.mark.parametrize(

@@ -1,8 +1,6 @@
 """The odometry node in process: fake joint_states and imu in, odom and odom/distance out; its
 YAML and its documentation."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
@@ -14,7 +12,7 @@ from crawler_model.params import defaults
 from crawler_msgs_py.messages import Level
 from crawler_msgs_py.names import Topics
 from crawler_msgs_py.odometry import OdometryState
-from test_control_nodes import Harness, yaml_parameters
+from test_control_nodes import Harness, undocumented_parameters, yaml_parameters
 from test_odometry import UP, imu, sample
 
 pytestmark = pytest.mark.ros
@@ -95,6 +93,4 @@ def test_yaml_holds_every_parameter_at_its_default_and_the_node_starts_from_it(r
 
 
 def test_interfaces_doc_lists_the_node_parameters():
-    doc = (Path(__file__).parents[1] / "docs" / "interfaces.md").read_text()
-    section = doc.split("## Node: odometry\n", 1)[1].split("\n## ", 1)[0]
-    assert [s.name for s in ODOMETRY_SPECS if f"| `{s.name}` |" not in section] == []
+    assert undocumented_parameters("odometry", ODOMETRY_SPECS) == []

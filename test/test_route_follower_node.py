@@ -3,8 +3,6 @@ states in, cmd_body / roll_target / progress out; the pipe axis set on a stand-i
 node through its parameter service; the start / pause / cancel services; the mismatch on
 /diagnostics; the node's YAML and its documentation."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import rclpy
@@ -18,7 +16,7 @@ from crawler_model.config import config_dir
 from crawler_msgs_py.messages import BodyCommand, Diagnostic, ImuState, Level, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, Services, Topics
 from crawler_msgs_py.odometry import OdometryState
-from test_control_nodes import SIM_TIME, Harness
+from test_control_nodes import SIM_TIME, Harness, undocumented_parameters
 from test_route_follower import orientation
 
 pytestmark = pytest.mark.ros
@@ -182,6 +180,4 @@ def test_yaml_starts_the_node_and_the_doc_lists_its_parameters(ros_context):
         assert node.get_parameter("cruise_speed_mps").value == 0.1
     finally:
         node.destroy_node()
-    doc = (Path(__file__).parents[1] / "docs" / "interfaces.md").read_text()
-    section = doc.split("## Node: route_follower\n", 1)[1].split("\n## ", 1)[0]
-    assert [s.name for s in ROUTE_FOLLOWER_SPECS if f"| `{s.name}` |" not in section] == []
+    assert undocumented_parameters("route_follower", ROUTE_FOLLOWER_SPECS) == []

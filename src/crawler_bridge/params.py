@@ -95,4 +95,4 @@ def bridge_specs(robot: RobotSpec) -> tuple[ParamSpec, ...]:
         hi=5000.0,
         read_only=True,
     )
-    return (BRIDGE_SPECS[0], rate, *BRIDGE_SPECS[1:])
+    return (rate, *BRIDGE_SPECS)
