@@ -431,7 +431,7 @@ def test_cross_coupled_sync_single_active_axis():
     sync = CrossCoupledSync(3, BASE.drive)
     sync.reset(np.zeros(3))
     rates = sync.update(1.0, np.zeros(3), np.array([False, True, False]), 0.01)
-    assert rates.shape == (3,)
+    assert len(rates) == 3
     assert rates[0] == rates[2] == 1.0
 
 

@@ -7,8 +7,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
 from crawler_control.floats import ordered_mean, ordered_sum
 from crawler_msgs_py.names import MODULES
 
@@ -47,27 +45,24 @@ class CrossCoupledSync:
         self._ref = mean
         self._active = [True] * self.n
 
-    def progress(self, positions: Sequence[float]) -> np.ndarray:
+    def progress(self, positions: Sequence[float]) -> list[float]:
         """Per-axis progress (positions minus the anchored offsets), rad."""
-        return np.array(self._progress(positions))
-
-    def _progress(self, positions: Sequence[float]) -> list[float]:
         return [float(x) - o for x, o in zip(positions, self._offset, strict=True)]
 
     def spread(self, positions: Sequence[float]) -> float:
         """Largest progress difference between active axes, rad."""
-        q = [x for x, a in zip(self._progress(positions), self._active, strict=True) if a]
+        q = [x for x, a in zip(self.progress(positions), self._active, strict=True) if a]
         return max(q) - min(q) if q else 0.0
 
     def update(
         self, rate_ref: float, positions: Sequence[float], active: Sequence[bool], dt: float
-    ) -> np.ndarray:
+    ) -> list[float]:
         """Rate commands (rad/s) for ``positions`` (rad); inactive axes get ``rate_ref``."""
         g = self.gains
         act = [bool(a) for a in active]
         if not any(act):
             act = [True] * self.n
-        q = self._progress(positions)
+        q = self.progress(positions)
         kept = [x for x, a, was in zip(q, act, self._active, strict=True) if a and was]
         if kept:  # an axis that grips again restarts level with the ones that kept grip
             level = ordered_mean(kept)
@@ -75,7 +70,7 @@ class CrossCoupledSync:
                 if a and not was:
                     self._offset[i] += q[i] - level
         self._active = act
-        q = self._progress(positions)
+        q = self.progress(positions)
         n_act = sum(act)
         total = ordered_sum([x for x, a in zip(q, act, strict=True) if a])
         mean = total / n_act
@@ -89,7 +84,7 @@ class CrossCoupledSync:
             lead = x - (total - x) / (n_act - 1) if n_act > 1 else 0.0
             fb = g.k_track * (self._ref - x) - g.k_couple * lead
             rates.append(rate_ref + min(max(fb, -cap), cap))
-        return np.array(rates)
+        return rates
 
 
 @dataclass(frozen=True)

@@ -412,7 +412,7 @@ class ModuleSync:
                 self._side_offset[i] = side[i]
 
         rate = crawl / c.sprocket_radius_m
-        module_rate = self._drive.update(rate, module_pos, active, dt).tolist()
+        module_rate = self._drive.update(rate, module_pos, active, dt)
         weights = [float(w) for w in c.load_share]
         gripping = ordered_sum([w for w, a in zip(weights, active, strict=True) if a])
         if gripping <= 0.0:
@@ -440,7 +440,7 @@ class ModuleSync:
 
         roll_rate = roll_joint_per_body_rate(c.pipe_diameter_m, c.module_diameter_m) * body_roll
         rmax = c.max_roll_speed_radps
-        roll_vel = self._roll.update(roll_rate, roll_pos, _ALL_ACTIVE, dt).tolist()
+        roll_vel = self._roll.update(roll_rate, roll_pos, _ALL_ACTIVE, dt)
         for i, v in zip(_ROLL, roll_vel, strict=True):
             velocity[i] = min(max(v, -rmax), rmax)
 
