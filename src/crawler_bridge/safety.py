@@ -12,6 +12,7 @@ limits every command is clamped to before it reaches a backend.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,16 +108,8 @@ class CommandLimits:
 
     def bounds(self, cls: type) -> tuple[np.ndarray, np.ndarray]:
         """(velocity, effort) bounds per actuator of a command class, in its NAMES order."""
-        if cls is ModuleCommand:
-            drives, rolls = len(DRIVE_JOINTS), len(ROLL_JOINTS)
-            return (
-                np.array([self.drive_speed_radps] * drives + [self.roll_speed_radps] * rolls),
-                np.array([self.drive_torque_nm] * drives + [self.roll_torque_nm] * rolls),
-            )
-        if cls is SeaCommand:
-            n = len(SEA_MOTORS)
-            return np.full(n, self.sea_speed_radps), np.full(n, self.sea_torque_nm)
-        raise TypeError(f"no limits for {cls.__name__}")
+        velocity, effort = _bounds(self, cls)
+        return np.array(velocity), np.array(effort)
 
     def clamp(
         self, command: ModuleCommand | SeaCommand
@@ -126,14 +119,33 @@ class CommandLimits:
         cls = type(command)
         clipped: list[str] = []
         fields = {}
-        for attr, bound in zip(("velocity", "effort"), self.bounds(cls), strict=True):
+        for attr, bound in zip(("velocity", "effort"), _bounds(self, cls), strict=True):
             value = getattr(command, attr)
-            fields[attr] = np.clip(value, -bound, bound)
+            # the usual case, nothing beyond its bound, on floats (np.clip costs ~10× more)
+            if all(-b <= v <= b for v, b in zip(value.tolist(), bound, strict=True)):
+                fields[attr] = value
+                continue
+            fields[attr] = np.clip(value, -np.array(bound), bound)
             for i in np.flatnonzero(fields[attr] != value):
                 clipped.append(f"{cls.NAMES[i]}.{attr} {value[i]:.3g} -> {fields[attr][i]:.3g}")
         if not clipped:
             return command, ()
         return cls(**fields), tuple(clipped)
+
+
+@functools.lru_cache(maxsize=16)
+def _bounds(limits: CommandLimits, cls: type) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """`CommandLimits.bounds` as tuples of floats, built once per limits and class."""
+    if cls is ModuleCommand:
+        drives, rolls = len(DRIVE_JOINTS), len(ROLL_JOINTS)
+        return (
+            (limits.drive_speed_radps,) * drives + (limits.roll_speed_radps,) * rolls,
+            (limits.drive_torque_nm,) * drives + (limits.roll_torque_nm,) * rolls,
+        )
+    if cls is SeaCommand:
+        n = len(SEA_MOTORS)
+        return (limits.sea_speed_radps,) * n, (limits.sea_torque_nm,) * n
+    raise TypeError(f"no limits for {cls.__name__}")
 
 
 def measured_hold(state: RobotState, limits: CommandLimits) -> RobotCommand:

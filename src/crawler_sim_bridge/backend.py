@@ -169,6 +169,7 @@ class SimBackend(Backend):
         self._last_read_t = 0.0
         self._last_read_v = np.zeros(3)
         self.left_pipe_s: float | None = None  # sim time the physics stopped at (robot left)
+        self._inside_at_check: list[bool] | None = None  # `_inside` at the last pipe check
 
     @property
     def client(self) -> Any:
@@ -312,8 +313,10 @@ class SimBackend(Backend):
         )
         pb.stepSimulation(physicsClientId=cid)
         self._steps += 1
-        if self._steps % self._pipe_check_steps == 0 and self._inside().count(True) == 0:
-            self.left_pipe_s = self.now_s()
+        if self._steps % self._pipe_check_steps == 0:
+            self._inside_at_check = self._inside()
+            if self._inside_at_check.count(True) == 0:
+                self.left_pipe_s = self.now_s()
 
     # ----------------------------------------------------------------- measurements
     def read(self) -> BackendSample:
@@ -366,7 +369,10 @@ class SimBackend(Backend):
         if left is not None:
             message = f"robot left the pipe (all out at {left:.2f} s: physics stopped, frozen)"
         else:
-            message = "inside the pipe" if all(self._inside()) else "robot left the pipe"
+            inside = self._inside_at_check  # every PIPE_CHECK_S of sim time
+            if inside is None:
+                inside = self._inside()
+            message = "inside the pipe" if all(inside) else "robot left the pipe"
         values = {} if left is None else {"left_at_s": f"{left:.3f}"}
         level = Level.OK if message == "inside the pipe" else Level.ERROR
         out.append(Diagnostic(f"{DIAG_PREFIX}: pipe", level, message, values))
