@@ -27,7 +27,9 @@ process spinning a busy loop for the whole run (the machine's other core busy). 
 (reported, never asserted): p50 ≤ 1.3 × floor p50, p99 ≤ 1.5 × floor p99, < 1 % missed
 deadlines at 1 kHz; the speed issue's free-run target: 60 s at 200 Hz with the other core busy
 (``--rates 200 --executors events --placements separate --window 60 --busy``), zero missed
-deadlines, zero watchdog trips, p99 ≤ 1.5 × floor.
+deadlines, zero watchdog trips, p99 ≤ 1.5 × floor. ``--fifo N`` runs this process and the ones
+it spawns (the controller, the pong; not the busy loop) under the real-time policy SCHED_FIFO at
+priority N, as ``chrt -f N`` does for a node on the robot (needs CAP_SYS_NICE or an rtprio limit).
 
 ``tracking``: the SEA torque-tracking error of a short ``omnicrawler run`` (vertical_glossy, SEAs
 scheduled for μ 0.55, the default rates, lockstep: 0.5 s settle then 2.5 s climbing at 0.1 m/s).
@@ -36,6 +38,7 @@ scheduled for μ 0.55, the default rates, lockstep: 0.5 s settle then 2.5 s clim
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import platform
@@ -227,6 +230,7 @@ def _serve(what: str, kind: str) -> int:
     node = _pong(context) if what == "pong" else _sea_node(context)
     executor = _executor(kind, context)
     executor.add_node(node)
+    gc.freeze()  # as a node's main() does once built (crawler_control.node_runtime)
     print("ready", flush=True)
     try:
         while context.ok():
@@ -346,6 +350,7 @@ def measure(
         for node in nodes:
             executor.add_node(node)
         _spin_until(executor, ready)
+        gc.freeze()  # as a node's main() does once built (crawler_control.node_runtime)
         if what == "floor":
             probe.active = True
         else:
@@ -402,10 +407,13 @@ def main() -> int:
     parser.add_argument("--executors", type=_names(EXECUTORS), default=EXECUTORS)
     parser.add_argument("--placements", type=_names(PLACEMENTS), default=PLACEMENTS)
     parser.add_argument("--busy", action="store_true", help="a busy-loop process meanwhile")
+    parser.add_argument("--fifo", type=int, metavar="N", help="SCHED_FIFO priority N (1-99)")
     args = parser.parse_args()
     if args.serve:
         return _serve(args.serve, args.executor)
     busy = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.busy else None
+    if args.fifo is not None:  # after the busy loop started: it keeps the normal policy
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(args.fifo))
     try:
         results = _measure_all(args)
     finally:
@@ -416,6 +424,7 @@ def main() -> int:
         "bench": "loop_latency",
         "window_s": args.window,
         "busy_process": args.busy,
+        "sched_fifo_priority": args.fifo,
         "machine": {
             "cpus": os.cpu_count(),
             "load_avg_1min": round(os.getloadavg()[0], 2),

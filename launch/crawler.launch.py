@@ -21,6 +21,7 @@ installed (else one line). The bridge exiting ends the launch.
 """
 
 import gc
+import subprocess
 from pathlib import Path
 
 from ament_index_python.packages import (
@@ -74,6 +75,11 @@ def _nodes(context):
     # scipy & co. stay loaded until exit: out of the collector's sight, so that the collections
     # at exit do not walk them (the launch exits ~0.4 s sooner after Ctrl-C)
     gc.freeze()
+    if s.prefix is not None and subprocess.run([*s.prefix.split(), "true"]).returncode != 0:
+        raise RuntimeError(
+            f"crawler.launch.py: realtime_priority:={s.realtime_priority}: this user may not "
+            "use SCHED_FIFO (chrt failed; grant CAP_SYS_NICE or an rtprio limit)"
+        )
     clock = {"use_sim_time": s.use_sim_time}
 
     def node(executable, *yamls, **overrides):
@@ -89,6 +95,8 @@ def _nodes(context):
             parameters=[*(str(CONFIG / y) for y in yamls), {**derived, **overrides}],
             remappings=clock_remappings(s.namespace),
             output="screen",
+            prefix=s.prefix,
+            exec_name=executable,  # the log label even behind a prefix ("[bridge-1]")
         )
 
     # the bridge holds the robot until every controller has commanded

@@ -82,11 +82,22 @@ def test_the_can_arguments_reach_the_bridge_typed_on_the_real_bus_only() -> None
         ({"bitrate": "2000000"}, r"^bitrate:='2000000': bitrate: 2000000 is above the maximum"),
         ({"namespace": "1robot"}, r"^namespace:='1robot': expected names"),
         ({"namespace": "robot 1"}, r"^namespace:='robot 1'"),
+        ({"realtime_priority": "100"}, r"^realtime_priority:='100': expected 0 \(off\)"),
+        ({"realtime_priority": "-1"}, r"^realtime_priority:='-1'"),
+        ({"realtime_priority": "high"}, r"^realtime_priority:='high'"),
     ],
 )
 def test_bad_values_are_refused_in_one_line(given, reason) -> None:
     with pytest.raises(ValueError, match=reason):
         resolve_launch(_values(**given), PADS)
+
+
+@pytest.mark.parametrize(
+    ("given", "prefix"), [("0", None), ("1", "chrt -f 1"), ("99", "chrt -f 99")]
+)
+def test_a_realtime_priority_prefixes_chrt(given, prefix) -> None:
+    settings = resolve_launch(_values(realtime_priority=given), PADS)
+    assert settings.realtime_priority == int(given) and settings.prefix == prefix
 
 
 @pytest.mark.parametrize(
@@ -182,6 +193,36 @@ def test_the_launch_file_declares_the_table(launch_file) -> None:
     table = {a.name: a for a in launch_arguments(PADS)}
     assert set(declared) == set(table)
     assert all(declared[n].description.startswith(table[n].description) for n in table)
+
+
+def test_a_realtime_priority_runs_the_bridge_and_controllers_under_chrt(
+    launch_file, monkeypatch
+) -> None:
+    import subprocess
+
+    from launch import LaunchContext
+    from launch.utilities import perform_substitutions
+    from launch_ros.actions import Node
+
+    def prefixes(**given: str) -> set[str]:
+        _, actions = _launched(launch_file, **given)
+        ours = [a for a in actions if isinstance(a, Node) and a.node_package == "omnicrawler"]
+        assert {"bridge", "module_sync", "sea_torque_controller"} <= {
+            n.node_executable for n in ours
+        }
+        context = LaunchContext()
+        return {perform_substitutions(context, n.process_description.prefix) for n in ours}
+
+    assert prefixes() == {""}  # the default: ros2 launch's own --launch-prefix, if any
+    checked = []
+    ok = subprocess.CompletedProcess([], 0)
+    monkeypatch.setattr(launch_file.subprocess, "run", lambda cmd: checked.append(cmd) or ok)
+    assert prefixes(realtime_priority="50") == {"chrt -f 50"}
+    assert checked == [["chrt", "-f", "50", "true"]]  # tried before anything starts
+    refused = subprocess.CompletedProcess([], 1)
+    monkeypatch.setattr(launch_file.subprocess, "run", lambda cmd: refused)
+    with pytest.raises(RuntimeError, match=r"realtime_priority:=50: this user may not"):
+        prefixes(realtime_priority="50")
 
 
 def test_the_launch_file_puts_every_node_in_the_namespace(launch_file) -> None:

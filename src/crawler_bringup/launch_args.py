@@ -34,6 +34,8 @@ _BOOL = ("true", "false")
 _NAME = r"[A-Za-z_][A-Za-z0-9_]*"
 _NAMESPACE = re.compile(rf"^/?({_NAME}(/{_NAME})*)?/?$")
 _SIMULATED = ("sim", "can-emulated")
+#: Linux's highest SCHED_FIFO priority.
+REALTIME_PRIORITY_MAX = 99
 
 
 @dataclass(frozen=True)
@@ -117,6 +119,12 @@ def launch_arguments(pads: Sequence[str]) -> tuple[LaunchArgument, ...]:
             "installed",
             _BOOL,
         ),
+        LaunchArgument(
+            "realtime_priority",
+            "0",
+            "0 = the normal scheduler; 1..99: the bridge and the controllers under SCHED_FIFO "
+            "at this priority (chrt -f; needs CAP_SYS_NICE or an rtprio limit)",
+        ),
     )
 
 
@@ -136,6 +144,12 @@ class LaunchSettings:
     rviz: bool
     bridge_can: dict[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    realtime_priority: int = 0
+
+    @property
+    def prefix(self) -> str | None:
+        """The command prefix of the bridge and the controllers (None: none)."""
+        return f"chrt -f {self.realtime_priority}" if self.realtime_priority else None
 
 
 def resolve_launch(values: Mapping[str, str], pads: Sequence[str]) -> LaunchSettings:
@@ -186,6 +200,12 @@ def resolve_launch(values: Mapping[str, str], pads: Sequence[str]) -> LaunchSett
                 if backend == "can-emulated"
                 else f"{name}:={text} ignored: no CAN bus"
             )
+    text = values["realtime_priority"]
+    if not (text.isdigit() and 0 <= int(text) <= REALTIME_PRIORITY_MAX):
+        raise ValueError(
+            f"realtime_priority:={text!r}: expected 0 (off) or a SCHED_FIFO priority 1 … "
+            f"{REALTIME_PRIORITY_MAX}"
+        )
     return LaunchSettings(
         backend=backend,
         scenario=values["scenario"],
@@ -198,6 +218,7 @@ def resolve_launch(values: Mapping[str, str], pads: Sequence[str]) -> LaunchSett
         rviz=values["rviz"] == "true",
         bridge_can=bridge_can,
         notes=tuple(notes),
+        realtime_priority=int(text),
     )
 
 
