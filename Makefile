@@ -33,9 +33,12 @@ DEMO_RUN := $(BIN)/omnicrawler run --speed 0.1 --settle 0.5
 DEMO_STEPS := demo-sea demo-springs-mu070 demo-springs-mu055 demo-design
 demo_domain = $$(( ($(ROS_DOMAIN_ID) + $(1)) % 100 + 1 ))
 .PHONY: $(DEMO_STEPS)
+$(DEMO_STEPS): | $(STAMP) out
 
-demo: $(STAMP)
+out:
 	mkdir -p out
+
+demo: $(STAMP) | out
 	rm -rf out/bag_springs_mu070 out/bag_springs_mu055 out/bag_sea_mu055
 	@$(MAKE) --no-print-directory -j2 --output-sync=target $(DEMO_STEPS)
 	@echo "== the headline"
