@@ -16,7 +16,8 @@ from crawler_control.clamping import (
     pipe_attitude_deg,
     pipe_diameter_m,
 )
-from crawler_control.module_sync import ModuleSync, ModuleSyncConfig, weight_feedforward_n
+from crawler_control.module_sync import ModuleSync
+from crawler_control.module_sync_config import ModuleSyncConfig, weight_feedforward_n
 from crawler_model.config import RobotParams
 from crawler_model.statics import PipeCase, solve_sea
 from crawler_msgs_py.messages import ImuState, RobotState

@@ -6,7 +6,8 @@ answering until sim time passed the old value)."""
 import numpy as np
 import pytest
 
-from crawler_control.module_sync import ModuleSync, ModuleSyncConfig
+from crawler_control.module_sync import ModuleSync
+from crawler_control.module_sync_config import ModuleSyncConfig
 from crawler_control.module_sync_node import ModuleSyncNode
 from crawler_control.odometry_node import OdometryNode
 from crawler_control.roll_alignment import Phase, RollAlignment, RollAlignmentConfig

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from crawler_control.drive_sync import CrossCoupledSync, SyncGains, TractionMonitor
-from crawler_control.module_sync import ModuleSync, ModuleSyncConfig, roll_joint_per_body_rate
+from crawler_control.module_sync import ModuleSync
+from crawler_control.module_sync_config import ModuleSyncConfig, roll_joint_per_body_rate
 from crawler_model.config import RobotParams
 from crawler_msgs_py.messages import BodyCommand, ModuleCommand, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, ROLL_JOINTS

@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 
 from crawler_bringup.recorder import Recorder
-from crawler_control.module_sync import ModuleSync, ModuleSyncConfig
+from crawler_control.module_sync import ModuleSync
+from crawler_control.module_sync_config import ModuleSyncConfig
 from crawler_control.roll_alignment import RollAlignment, RollAlignmentConfig
 from crawler_control.sea_control import SeaConfig, SeaTorqueController
 from crawler_model import statics

@@ -8,7 +8,7 @@ hold once when joint states go silent. It holds while the bridge's ``e_stop_stat
 e-stop latch, latched topic: a restarted node learns it) says latched.
 Robot geometry (sprocket radius, module diameter, weight) and the speed limits (the drive and
 roll motors' no-load speeds) come from ``config/robot.yaml``; the parameters are
-:data:`crawler_control.module_sync.MODULE_SYNC_SPECS`, ``load.source`` and the online
+:data:`crawler_control.module_sync_config.MODULE_SYNC_SPECS`, ``load.source`` and the online
 clamping's `crawler_control.clamping.CLAMPING_SPECS`. With ``load.source: online`` the weight
 feed-forward's incline and the load shares come from the same online clamping solution as the
 sea_torque_controller's setpoints (the same pure core on the same ``joint_states`` and ``imu``,
@@ -23,9 +23,9 @@ from typing import Any
 
 from crawler_control.clamping import CLAMPING_SPECS, ClampingConfig, ClampingScheduler
 from crawler_control.controller_node import ControllerNode
-from crawler_control.module_sync import (
+from crawler_control.module_sync import ModuleSync
+from crawler_control.module_sync_config import (
     MODULE_SYNC_SPECS,
-    ModuleSync,
     ModuleSyncConfig,
     weight_feedforward_n,
 )
