@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.linalg import null_space
 
-from crawler_model import equilibrium, geometry, statics
+from crawler_model import equilibrium, geometry, statics, statics_lp
 from crawler_model.config import RobotFile, RobotParams, config_dir, load_robot_file, load_yaml
 from crawler_model.geometry import GeometryError
 from crawler_model.statics import PipeCase
@@ -30,7 +30,7 @@ def params() -> RobotParams:
 def _system(params, case, model):
     ch = geometry.chain(params, case.diameter_m)
     if model == "freebody":
-        return equilibrium.freebody_system(params, ch, statics.gravity_xy(params, case))
+        return equilibrium.freebody_system(params, ch, statics_lp.gravity_xy(params, case))
     return equilibrium.paper_system(params, ch)
 
 
@@ -227,7 +227,7 @@ def test_freebody_global_balance_independent_of_matrix(params, incline, roll):
     case = PipeCase(0.075, 0.7, incline, roll)
     r = statics.solve(params, case)
     ch = geometry.chain(params, 0.075)
-    gx, gy = statics.gravity_xy(params, case)
+    gx, gy = statics_lp.gravity_xy(params, case)
     fx = fy = moment = 0.0
     for i in range(3):
         wall, (top, bottom) = ch.wall_x[i], ch.module_ends[i]
@@ -479,7 +479,7 @@ def test_two_typo_fixes_turn_the_printed_rows_into_a_centre_contact_free_body(pa
     force at each module's centre (N_top = N_bot); the printed rows match only with both fixes."""
     ch = geometry.chain(params, 0.075)
     fa, fb = equilibrium.freebody_system(
-        params, ch, statics.gravity_xy(params, PipeCase(0.075, 1.0))
+        params, ch, statics_lp.gravity_xy(params, PipeCase(0.075, 1.0))
     )
     centre = np.hstack([fa[:, :3], 0.5 * (fa[:, 3:9:2] + fa[:, 4:9:2]), fa[:, 9:13]])
     left_null = null_space(fa[:, 13:].T)  # eliminates R1..R4

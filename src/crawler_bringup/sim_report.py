@@ -26,7 +26,7 @@ import numpy as np
 from crawler_bringup.closed_loop import record_sample
 from crawler_bringup.plots import plot_climb
 from crawler_bringup.recorder import Recorder
-from crawler_model import equilibrium, geometry, statics
+from crawler_model import equilibrium, geometry, statics, statics_lp
 from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand
 from crawler_msgs_py.names import DRIVE_JOINTS, MODULES, PASSIVE_JOINTS
 from crawler_sim_bridge.backend import SimBackend
@@ -109,7 +109,7 @@ def statics_check(backend: SimBackend) -> dict[str, list[float]]:
     params = backend.model.robot
     ch = geometry.chain(params, backend.diameter_m)
     case = statics.PipeCase(backend.diameter_m, backend.mu, 90.0, backend.scenario.roll_deg)
-    a, b = equilibrium.freebody_system(params, ch, statics.gravity_xy(params, case))
+    a, b = equilibrium.freebody_system(params, ch, statics_lp.gravity_xy(params, case))
     n_mod, n_j = len(MODULES), len(PASSIVE_JOINTS)
     cols_f = list(range(n_mod))
     cols_n = list(range(n_mod, 3 * n_mod))

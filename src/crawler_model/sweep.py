@@ -14,13 +14,8 @@ import numpy as np
 
 from crawler_model.config import RobotParams
 from crawler_model.geometry import N_JOINTS, N_MODULES, nonzero_windup_deg
-from crawler_model.statics import (
-    MIN_NORMAL_N,
-    PipeCase,
-    check_case,
-    check_margin,
-    linear_program,
-)
+from crawler_model.statics import check_margin
+from crawler_model.statics_lp import MIN_NORMAL_N, PipeCase, check_case, linear_program
 
 
 @dataclass(frozen=True, eq=False)
