@@ -28,7 +28,7 @@ from typing import Any
 
 from crawler_control.floats import ordered_mean
 from crawler_model.config import RobotParams
-from crawler_model.params import ParamSpec, resolve
+from crawler_model.params import ParamSpec, resolve_own
 from crawler_model.statics import (
     MIN_NORMAL_N,
     SEA_HEADROOM,
@@ -84,8 +84,7 @@ class ClampingConfig:
     def from_params(cls, values: Mapping[str, Any], torque_limit_nm: float) -> ClampingConfig:
         """From node parameter values (`CLAMPING_SPECS` names; others are ignored); the torque
         bound is `SEA_HEADROOM` × ``torque_limit_nm`` (Nm). Raises ValueError for a bad value."""
-        names = {spec.name for spec in CLAMPING_SPECS}
-        v = resolve(CLAMPING_SPECS, {k: x for k, x in values.items() if k in names})
+        v = resolve_own(CLAMPING_SPECS, values)
         return cls(
             design_mu=v["design_mu"],
             margin=v["margin"],

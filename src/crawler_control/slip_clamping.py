@@ -36,7 +36,7 @@ from typing import Any
 from crawler_control.clamping import world_up_in_body
 from crawler_control.floats import ordered_mean
 from crawler_model.config import RobotParams
-from crawler_model.params import ParamSpec, from_fields, resolve
+from crawler_model.params import ParamSpec, from_fields, resolve_own
 from crawler_msgs_py.messages import ImuState, RobotState, SeaSetpoint
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS
 
@@ -110,8 +110,7 @@ class SlipBoostConfig:
     def from_params(cls, values: Mapping[str, Any]) -> SlipBoostConfig:
         """From node parameter values (`SLIP_SPECS` names, defaults for the missing ones;
         others are ignored)."""
-        names = {spec.name for spec in SLIP_SPECS}
-        v = resolve(SLIP_SPECS, {k: x for k, x in values.items() if k in names})
+        v = resolve_own(SLIP_SPECS, values)
         return from_fields(cls, v, "slip.")
 
     def __post_init__(self) -> None:

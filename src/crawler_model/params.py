@@ -89,6 +89,14 @@ def resolve(specs: Iterable[ParamSpec], values: Mapping[str, Any] | None = None)
     return out
 
 
+def resolve_own(specs: Iterable[ParamSpec], values: Mapping[str, Any]) -> dict[str, Any]:
+    """`resolve` of the ``values`` named in ``specs`` only (a part's parameters taken out of a
+    node's whole set; the others are ignored). Raises ValueError as `resolve`."""
+    specs = tuple(specs)
+    names = {spec.name for spec in specs}
+    return resolve(specs, {k: v for k, v in values.items() if k in names})
+
+
 def from_fields(cls: type[T], values: Mapping[str, Any], prefix: str = "") -> T:
     """The dataclass ``cls`` with each field ``f`` set to ``values[prefix + f]`` (a config whose
     fields are named like its parameters)."""
