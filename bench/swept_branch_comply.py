@@ -12,6 +12,12 @@ With ``yaw_trigger_deg`` the schedule's d counts from the moment module 1's yaw 
 module 2, j1 + j2 from the joint encoders, first reaches that angle (module 1 turning into the
 entry); ``trailing`` scales the drive speed of modules 2/3.
 
+Toward the stack (issue 13): ``axial_m`` moves the start (0.60 m: base_link 0.35 m before the
+junction, where the route follower stops), ``hold_nm`` replaces the start preload held until
+the trigger (0.144 / 0.159 Nm: the online clamping's), ``roll_from_deg`` starts at that roll
+and rolls in place to ``roll_deg`` with the roll actuators (as roll_alignment does at the stop)
+before crawling.
+
 Per strategy: where each module ended (world m, pipe: main / branch bend / branch straight),
 the largest wall normal force over the run, the track slip (∫|slip| dt per module while it
 touches a wall, m), the crawl speed of the last second, the measurable signals at the first
@@ -22,7 +28,7 @@ A run stops early once it succeeds or has not moved for 2 s.
     python bench/swept_branch_comply.py [--only NAME,NAME] [--crawl 14] [--list]
 
 Prints ONE JSON object (one entry per strategy; each also to stderr as it finishes). ~7–60 s
-per strategy at 240 Hz on this machine, depending on the load (all 61: 5–15 min).
+per strategy at 240 Hz on this machine, depending on the load (all 66: 6–17 min).
 """
 
 from __future__ import annotations
@@ -40,7 +46,7 @@ import yaml
 from crawler_bringup.sim_report import crawl_command
 from crawler_model.config import resolve_config
 from crawler_model.scenario import parse_scenario
-from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand
+from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand, roll_about_axis
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, PASSIVE_JOINTS
 from crawler_sim_bridge.backend import SimBackend
 
@@ -65,6 +71,12 @@ class Strategy:
     yaw_trigger_deg: float | None = None
     #: (d_from_m, factor): modules 2 and 3 drive at factor × speed (module 1 pulls alone)
     trailing: tuple[tuple[float, float], ...] = ()
+    #: base_link's start along the main pipe, m (the junction is at 0.95 m)
+    axial_m: float = 0.45
+    #: J2, J3 motor torques held until the schedule starts (None: the start preload), Nm
+    hold_nm: tuple[float, float] | None = None
+    #: start at this roll and roll in place to roll_deg before crawling (None: start at roll_deg)
+    roll_from_deg: float | None = None
     note: str = ""
 
 
@@ -206,6 +218,26 @@ STRATEGIES: tuple[Strategy, ...] = (
     Strategy("r0.6_zero_both_at_0.4", radius_m=0.6, sea=((0.4, 0.0, 0.0),)),
     Strategy("roll+90_zero_both_at_0.2", roll_deg=90.0, sea=((0.2, 0.0, 0.0),)),
     Strategy("roll+90_neg0.2_both_at_0.3", roll_deg=90.0, sea=((0.3, -0.2, -0.2),)),
+    *(
+        Strategy(
+            f"stack{'_rolled' if rolled else ''}_hold{hold[0]:g}_zero_both_at_m1yaw{trigger:g}",
+            axial_m=0.6,
+            speed=((0.0, 0.05),),
+            hold_nm=hold,
+            roll_from_deg=0.0 if rolled else None,
+            yaw_trigger_deg=trigger,
+            sea=((0.0, 0.0, 0.0),),
+            note="the route follower's stop (0.35 m before), 0.05 m/s"
+            + (", rolled in place from 0°" if rolled else ""),
+        )
+        for rolled, hold, trigger in (
+            (False, (0.144, 0.159), 7.0),
+            (True, (0.144, 0.159), 7.0),
+            (True, (0.144, 0.159), 10.0),
+            (True, (0.366, 0.275), 10.0),
+            (True, (0.366, 0.275), 8.0),
+        )
+    ),
     Strategy(
         "slow0.03_neg0.2_both_at_0.2",
         sea=((0.2, -0.2, -0.2),),
@@ -215,11 +247,13 @@ STRATEGIES: tuple[Strategy, ...] = (
 )
 
 
-def scenario(roll_deg: float, radius_m: float) -> Any:
-    """t_junction_swept with the robot's start roll and the entry bend's radius replaced."""
+def scenario(roll_deg: float, radius_m: float, axial_m: float = 0.45) -> Any:
+    """t_junction_swept with the robot's start roll and position and the entry bend's radius
+    replaced."""
     data = yaml.safe_load(resolve_config("scenarios/t_junction_swept.yaml").read_text())
     spec = data["scenario"]
     spec["robot"]["roll_deg"] = roll_deg
+    spec["robot"]["axial_position_m"] = axial_m
     spec["branches"][0]["segments"][0]["bend"]["radius_m"] = radius_m
     return parse_scenario(data, f"t_junction_swept_r{radius_m:g}_roll{roll_deg:g}")
 
@@ -243,16 +277,43 @@ def _where(backend: SimBackend, point: np.ndarray) -> str:
     return "branch_straight" if s > path.segments[0].length_m else "branch_bend"
 
 
+def _roll_in_place(backend: SimBackend, target_deg: float, hold: np.ndarray, dt: float) -> Any:
+    """Roll the robot about the main pipe's axis (+x) to ``target_deg`` (IMU, ±0.5°) with the
+    roll actuators (≤ 0.6 rad/s, slowing within 27° of it), drives at zero and the SEAs
+    holding ``hold``, then 1 s still; returns the last sample."""
+    sample = backend.read()
+
+    def step(roll_radps: float) -> Any:
+        cmd = crawl_command(backend, sample.contacts.normal_force_n, 0.0, roll_radps)
+        backend.write(RobotCommand(cmd.module, SeaCommand(effort=hold)))
+        backend.advance(dt)
+        return backend.read()
+
+    for _ in range(round(30.0 / dt)):
+        roll = math.degrees(roll_about_axis(tuple(sample.imu.orientation), (1.0, 0.0, 0.0)))
+        error = roll - target_deg
+        if abs(error) < 0.5:
+            break
+        sample = step(math.copysign(min(0.6, 0.05 + 0.02 * abs(error)), error))
+    for _ in range(round(1.0 / dt)):
+        sample = step(0.0)
+    return sample
+
+
 def run(strategy: Strategy, crawl_s: float, physics_hz: float) -> dict[str, Any]:
     """Run one strategy; returns its JSON entry."""
-    backend = SimBackend(scenario(strategy.roll_deg, strategy.radius_m), physics_hz=physics_hz)
+    start_roll = strategy.roll_deg if strategy.roll_from_deg is None else strategy.roll_from_deg
+    world = scenario(start_roll, strategy.radius_m, strategy.axial_m)
+    backend = SimBackend(world, physics_hz=physics_hz)
     backend.start()
-    hold = backend.sea_hold_effort_nm
+    hold = backend.sea_hold_effort_nm if strategy.hold_nm is None else np.array(strategy.hold_nm)
     r = backend.model.robot.sprocket_radius_m
     dt, tr = 0.01, _Trace()
     d_arm: float | None = None
     try:
         sample = backend.read()
+        if strategy.roll_from_deg is not None:
+            sample = _roll_in_place(backend, strategy.roll_deg, hold, dt)
         drive0 = np.asarray(sample.state.position)[_DRIVE].copy()
         for _ in range(round(crawl_s / dt)):
             d = float(np.mean(np.asarray(sample.state.position)[_DRIVE] - drive0)) * r
@@ -271,6 +332,7 @@ def run(strategy: Strategy, crawl_s: float, physics_hz: float) -> dict[str, Any]
                     "odometry_m": round(d, 3),
                     "joint_deg": np.round(joints, 1).tolist(),
                     "m1_relative_yaw_deg": round(float(joints[0] + joints[1]), 1),
+                    "base_x_m": round(float(sample.pose.position[0]), 3),
                     "imu_gyro_radps": np.round(sample.imu.angular_velocity, 3).tolist(),
                 }
             cmd = crawl_command(backend, sample.contacts.normal_force_n, speed)
@@ -318,6 +380,8 @@ def run(strategy: Strategy, crawl_s: float, physics_hz: float) -> dict[str, Any]
         "speed_schedule": [list(e) for e in strategy.speed],
         "note": strategy.note,
         "start_hold_nm": np.round(hold, 4).tolist(),
+        "axial_m": strategy.axial_m,
+        "roll_from_deg": strategy.roll_from_deg,
         "trigger": tr.trigger,
         "end_t_s": round(t_end, 2),
         "module_end_m": np.round(positions, 3).tolist(),

@@ -20,4 +20,7 @@
     measurement_timeout_s: 0.5    # no odometry this long while running fails (the hold)
     clock_reset_s: 1.0
     progress_rate_hz: 10.0
+    branch_release: true          # arm the SEAs' branch release before a junction that turns
+    release_after_m: 0.3          # ... and end it this far past the junction's planned end
     roll_alignment_node: roll_alignment
+    sea_controller_node: sea_torque_controller

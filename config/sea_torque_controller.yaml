@@ -34,6 +34,13 @@
       boost_rate_per_s: 10.0
       hold_s: 2.0
       relax_rate_per_s: 0.1
+    # branch release (crawler_control/sea_release.py, online only; ~/branch_release, armed by
+    # route_follower for a swept side branch): hold hold_nm, then 0 Nm from j1 + j2 >= trigger_deg
+    # (module 1 turning into the entry); refused and ended beyond max_incline_deg of incline.
+    release:
+      hold_nm: [0.366, 0.275]
+      trigger_deg: 10.0
+      max_incline_deg: 20.0
     schedule:
       diameter_m: 0.075
       mu: 0.7

@@ -2,6 +2,7 @@
 route file schema."""
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -241,6 +242,82 @@ def test_a_junction_left_rolls_relative_to_the_measured_roll():
     request = run.until(State.ALIGNING, roll_deg=20.0).roll
     measured = roll_about_axis(orientation(0.0, 20.0), (0, 0, 1))
     assert request.target_rad == pytest.approx(measured + math.pi / 2)
+
+
+LEFT = parse_route(
+    {
+        "route": {
+            "segments": [
+                {"straight": {"length_m": 0.5}},
+                {"junction": {"branch": "left", "roll_deg": -90.0, "length_m": 0.314}},
+                {"straight": {"length_m": 0.35}},
+            ]
+        }
+    }
+)
+
+
+def releases(run, n, **kw):
+    """The sea_release values of ``n`` steps that carried one."""
+    return [
+        out.sea_release for out in (run.step(**kw) for _ in range(n)) if out.sea_release is not None
+    ]
+
+
+def test_a_turning_junction_arms_the_branch_release_at_its_stop_and_ends_it_past_it():
+    run = Drive(LEFT)
+    seen = []
+    for _ in range(2000):
+        out = run.step()
+        if out.sea_release is not None:
+            seen.append((out.sea_release, run.core.state, run.core.index))
+        if run.core.state is State.ALIGNING:
+            break
+    assert seen == [(True, State.ALIGNING, 1)]  # armed once, before the roll
+    run.core.roll_state("aligning")
+    run.core.roll_state("done")
+    # the turn made: the junction is done, the release still armed until release_after_m past it
+    assert releases(run, 400, turn_deg=90.0) == []
+    assert run.core.index == 2 and run.core.state is State.CRAWLING
+    junction_end = 0.5 + 0.314
+    ended = []
+    while not ended:
+        ended = releases(run, 1)
+    assert ended == [False]
+    assert run.core.route_m == pytest.approx(junction_end + C.release_after_m, abs=0.003)
+    run.until(State.DONE)
+
+
+@pytest.mark.parametrize("hold", ["pause", "cancel", "fail"])
+def test_any_hold_ends_an_armed_branch_release(hold):
+    run = Drive(LEFT)
+    run.until(State.ALIGNING)
+    {"pause": run.core.pause, "cancel": run.core.cancel, "fail": lambda: run.core.fail("x")}[hold]()
+    out = run.core.tick(run.t)
+    assert out.crawl_speed_mps == 0.0 and out.sea_release is False
+    assert run.core.tick(run.t) is None
+
+
+def test_a_resume_into_the_junction_arms_the_branch_release_again():
+    run = Drive(LEFT)
+    run.until(State.ALIGNING)
+    run.core.pause()
+    assert run.core.tick(run.t).sea_release is False
+    assert run.core.start(run.t)[0] and run.core.state is State.ALIGNING
+    assert releases(run, 1) == [True]
+
+
+def test_no_branch_release_straight_on_or_when_disabled():
+    segments = LEFT.segments[0], replace(LEFT.segments[1], turn_rad=0.0), LEFT.segments[2]
+    run = Drive(replace(LEFT, segments=segments))  # the same junction, rolled, straight on
+    run.until(State.ALIGNING)
+    run.core.roll_state("aligning")
+    run.core.roll_state("done")
+    assert releases(run, 3000) == [] and run.core.state is State.DONE
+    off = RouteFollowerConfig.from_params({"branch_release": False})
+    run = Drive(LEFT, off)
+    run.until(State.ALIGNING)
+    assert run.out.sea_release is None and releases(run, 50) == []
 
 
 def test_a_straight_on_junction_without_roll_is_crossed_without_stopping():

@@ -96,9 +96,28 @@ ROUTE_FOLLOWER_SPECS: tuple[ParamSpec, ...] = (
     ),
     ParamSpec("progress_rate_hz", 10.0, "rate of route_follower/progress, Hz", 0.1, 100.0),
     ParamSpec(
+        "branch_release",
+        True,
+        "arm the SEAs' branch release (<sea_controller_node>/branch_release) at the stop before "
+        "a junction that turns",
+    ),
+    ParamSpec(
+        "release_after_m",
+        0.3,
+        "end the branch release this far past the junction's planned end (once it is done), m",
+        0.0,
+        5.0,
+    ),
+    ParamSpec(
         "roll_alignment_node",
         "roll_alignment",
         "the roll_alignment node whose pipe_axis is set before each roll (relative name)",
+        read_only=True,
+    ),
+    ParamSpec(
+        "sea_controller_node",
+        "sea_torque_controller",
+        "the sea_torque_controller node whose branch_release service is called (relative name)",
         read_only=True,
     ),
 )
@@ -127,7 +146,10 @@ class RouteFollowerConfig:
     measurement_timeout_s: float
     clock_reset_s: float
     progress_rate_hz: float
+    branch_release: bool
+    release_after_m: float
     roll_alignment_node: str
+    sea_controller_node: str
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any] | None = None) -> RouteFollowerConfig:
@@ -140,3 +162,5 @@ class RouteFollowerConfig:
             raise ValueError("approach_speed_mps must not exceed cruise_speed_mps")
         if not self.roll_alignment_node:
             raise ValueError("roll_alignment_node must name a node")
+        if not self.sea_controller_node:
+            raise ValueError("sea_controller_node must name a node")

@@ -18,6 +18,13 @@ their own: they are torque-controlled). A bend is done when the pipe axis has tu
 angle within ``bend_done_tolerance_deg``; a junction when its length is covered (and its turn
 made). At the route's end it stops and is done.
 
+Branch release (``branch_release``): at the stop before a junction that turns (a left or right
+branch) it asks sea_torque_controller to arm its branch release
+(:mod:`crawler_control.sea_release`: hold a firm clamping, then 0 Nm once module 1 turns into
+the entry) — so the roll before the junction and the approach run with it — and ends it
+``release_after_m`` past the junction's planned end once the junction is done, or at any hold
+(a resume into that junction arms it again).
+
 Mismatch (FAILED, the hold: speed 0): on a straight the axis turns more than
 ``bend_detect_deg`` off its start (a bend where none was expected); a bend or junction not done
 ``length_tolerance_m`` + ``length_tolerance_ratio`` × its length past its planned end (the
@@ -95,11 +102,13 @@ class RollRequest:
 @dataclass(frozen=True)
 class RouteCommand:
     """``crawl_speed_mps`` for cmd_body (None = publish nothing), ``roll`` a request to send
-    once, ``cancel_roll`` cancel the running roll alignment."""
+    once, ``cancel_roll`` cancel the running roll alignment, ``sea_release`` arm (True) or end
+    (False) the SEAs' branch release (None = no change)."""
 
     crawl_speed_mps: float | None
     roll: RollRequest | None = None
     cancel_roll: bool = False
+    sea_release: bool | None = None
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
@@ -132,6 +141,8 @@ class RouteFollower:
         self._zero_pending = False
         self._cancel_roll = False
         self._ends: list[float] = []
+        self._release_index: int | None = None  # the junction whose branch release is armed
+        self._release_out: bool | None = None
 
     # -- services ---------------------------------------------------------------------------
     @property
@@ -150,6 +161,8 @@ class RouteFollower:
             self._timer_s = None
             self._roll_pending = self.state is State.ALIGNING
             self._last_wall_s = now_s
+            if self.state in (State.ALIGNING, State.TRAVERSING):
+                self._arm_release()  # the pause ended it
             return True, f"resumed ({self.state.value}, {self._segment_label()})"
         route = route if route is not None else self.route
         if route is None:
@@ -226,7 +239,9 @@ class RouteFollower:
                 self.fail(f"no odometry for {now_s - last:.2f} s")
         if self._zero_pending:
             self._zero_pending = False
-            return RouteCommand(0.0, cancel_roll=self._take_cancel())
+            return RouteCommand(
+                0.0, cancel_roll=self._take_cancel(), sea_release=self._take_release()
+            )
         return None
 
     def update(self, m: RouteMeasurement, now_s: float | None = None) -> RouteCommand:
@@ -257,6 +272,9 @@ class RouteFollower:
             State.TRAVERSING: self._traverse,
         }[self.state]
         speed = handler(m, axis)
+        j = self._release_index
+        if j is not None and self.index > j and self.route_m >= self._ends[j] + c.release_after_m:
+            self._release_index, self._release_out = None, False
         return self._output(speed if self.state in ACTIVE else None)
 
     # -- states -----------------------------------------------------------------------------
@@ -301,6 +319,7 @@ class RouteFollower:
             return 0.0
         if segs[i].kind == "straight":
             self._next_segment()
+        self._arm_release()
         if segs[self.index].aligns:
             self.state, self._timer_s, self._roll_pending = State.ALIGNING, None, True
         else:
@@ -381,10 +400,22 @@ class RouteFollower:
         self._roll_pending = False
         self.state = state
         self._zero_pending = True
+        if self._release_index is not None:
+            self._release_index, self._release_out = None, False
 
     def _take_cancel(self) -> bool:
         cancel, self._cancel_roll = self._cancel_roll, False
         return cancel
+
+    def _arm_release(self) -> None:
+        """Ask for the branch release if the current segment is a junction that turns."""
+        seg = self.route.segments[self.index]
+        if self.config.branch_release and seg.kind == "junction" and seg.turn_rad > 0.0:
+            self._release_index, self._release_out = self.index, True
+
+    def _take_release(self) -> bool | None:
+        release, self._release_out = self._release_out, None
+        return release
 
     def _roll_request(self, m: RouteMeasurement) -> RollRequest:
         seg = self.route.segments[self.index]
@@ -397,9 +428,11 @@ class RouteFollower:
     def _output(self, speed: float | None) -> RouteCommand:
         if self._zero_pending:
             self._zero_pending = False
-            return RouteCommand(0.0, cancel_roll=self._take_cancel())
+            return RouteCommand(
+                0.0, cancel_roll=self._take_cancel(), sea_release=self._take_release()
+            )
         roll = None
         if self.state is State.ALIGNING and self._roll_pending and self._last is not None:
             self._roll_pending = self._roll_seen_aligning = False
             roll = self._roll_request(self._last)
-        return RouteCommand(speed, roll)
+        return RouteCommand(speed, roll, sea_release=self._take_release())

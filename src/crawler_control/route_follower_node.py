@@ -7,12 +7,14 @@ direction from the newest joint angles, `crawler_control.odometry.pipe_direction
 update; its crawl speed goes out on ``cmd_body``. A roll request first sets roll_alignment's
 ``pipe_axis`` to the axis measured there (``<roll_alignment_node>/set_parameters``: the axis
 turns with every bend), then publishes the latched ``roll_target``; roll_alignment's latched
-``roll_alignment/state`` says when it is done. Services ``route_follower/start``, ``pause`` and
-``cancel`` (std_srvs/Trigger); the progress on the latched ``route_follower/progress``
-(diagnostic_msgs/DiagnosticStatus) at ``progress_rate_hz`` and on every change of state, and on
-``/diagnostics``. An e-stop (the bridge's ``e_stop_state``) pauses a running route; start
-refuses while it is latched. The parameters are
-:data:`crawler_control.route_config.ROUTE_FOLLOWER_SPECS`.
+``roll_alignment/state`` says when it is done. The branch release (armed at the stop before a
+junction that turns, ended past it or at any hold) is asked of
+``<sea_controller_node>/branch_release`` (std_srvs/SetBool). Services
+``route_follower/start``, ``pause`` and ``cancel`` (std_srvs/Trigger); the progress on the
+latched ``route_follower/progress`` (diagnostic_msgs/DiagnosticStatus) at ``progress_rate_hz``
+and on every change of state, and on ``/diagnostics``. An e-stop (the bridge's
+``e_stop_state``) pauses a running route; start refuses while it is latched. The parameters
+are :data:`crawler_control.route_config.ROUTE_FOLLOWER_SPECS`.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import numpy as np
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
@@ -74,6 +76,8 @@ class RouteFollowerNode(ControllerNode):
         roll_node = self.config.roll_alignment_node
         self._set_params = self.create_client(SetParameters, f"{roll_node}/set_parameters")
         self._roll_cancel = self.create_client(Trigger, Services.ROLL_CANCEL)
+        sea_node = self.config.sea_controller_node
+        self._release = self.create_client(SetBool, f"{sea_node}/branch_release")
         self.subscribe(
             {
                 Topics.ODOM: self._on_odom,
@@ -189,6 +193,8 @@ class RouteFollowerNode(ControllerNode):
                 self._roll_cancel.call_async(Trigger.Request())
             if out.roll is not None:
                 self._request_roll(out.roll)
+            if out.sea_release is not None:
+                self._request_release(out.sea_release)
         core = self.core
         changed = core.state is not self._reported
         if changed:
@@ -231,6 +237,24 @@ class RouteFollowerNode(ControllerNode):
                 )
 
         self._set_params.call_async(request).add_done_callback(done)
+
+    def _request_release(self, arm: bool) -> None:
+        """Arm or end the SEAs' branch release; a refusal or a missing service is logged (the
+        route goes on: without the release the junction's turn fails as a mismatch)."""
+        what = "arm" if arm else "end"
+        if not self._release.service_is_ready():
+            self.get_logger().warning(f"{self._release.srv_name} not available: cannot {what}")
+            return
+
+        def done(future: Any) -> None:
+            result = future.result()
+            if result is None or not result.success:
+                reason = "" if result is None else result.message
+                self.get_logger().warning(f"branch release ({what}) refused: {reason}")
+            else:
+                self.get_logger().info(f"branch release ({what}): {result.message}")
+
+        self._release.call_async(SetBool.Request(data=arm)).add_done_callback(done)
 
     def _progress_values(self) -> dict[str, str]:
         core = self.core

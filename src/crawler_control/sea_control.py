@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from crawler_control.clamping import CLAMPING_SPECS
+from crawler_control.sea_release import RELEASE_SPECS
 from crawler_control.slip_clamping import SLIP_SPECS
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec, from_fields, resolve
@@ -126,6 +127,7 @@ def sea_specs(robot: RobotParams) -> tuple[ParamSpec, ...]:
         ),
         *CLAMPING_SPECS,
         *SLIP_SPECS,
+        *RELEASE_SPECS,
         ParamSpec("schedule.diameter_m", 0.075, "scheduled pipe diameter D, m", d_min, d_max),
         ParamSpec("schedule.mu", 0.7, "scheduled friction coefficient μ", 0.05, 2.0),
         ParamSpec(

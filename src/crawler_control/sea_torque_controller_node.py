@@ -15,6 +15,13 @@ tripped limit latches a fault (holding, ``/diagnostics`` ERROR) until the
 ``~/reset_fault`` service (std_srvs/Trigger) clears it. The parameters are
 :func:`crawler_control.sea_control.sea_specs`; their hardware defaults (k_s, motor limits,
 spring travel, joint torque limit) come from ``config/robot.yaml``.
+
+``~/branch_release`` (std_srvs/SetBool; online only): true arms
+:class:`crawler_control.sea_release.BranchRelease` for a swept side branch (the route follower
+calls it when its route takes one): the SEAs hold ``release.hold_nm``, then 0 Nm once module 1
+turns into the entry (j1 + j2 ≥ ``release.trigger_deg``); refused, and ended, beyond
+``release.max_incline_deg`` of IMU incline. False, an e-stop, a fault or a clock reset end it
+(back to the online clamping).
 """
 
 from __future__ import annotations
@@ -22,9 +29,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 
-from crawler_control.clamping import ClampingConfig, ClampingScheduler
+from crawler_control.clamping import ClampingConfig, ClampingScheduler, pipe_attitude_deg
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
 from crawler_control.sea_control import (
@@ -34,6 +41,7 @@ from crawler_control.sea_control import (
     scheduled_setpoints,
     sea_specs,
 )
+from crawler_control.sea_release import BranchRelease, ReleaseConfig
 from crawler_control.slip_clamping import SlipBoostConfig, SlipClamping
 from crawler_model.params import ParamSpec
 from crawler_model.statics import SEA_HEADROOM
@@ -53,10 +61,11 @@ class SeaTorqueControllerNode(ControllerNode):
 
     def __init__(self, *, node_name: str = "sea_torque_controller", **node_kwargs: Any) -> None:
         super().__init__(node_name, **node_kwargs)
-        sea_config, scheduled, clamping, slip = self.config
+        sea_config, scheduled, clamping, slip, release = self.config
         self.core = SeaTorqueController(sea_config)
         self.clamping = ClampingScheduler(self.robot, clamping)
         self.slip = SlipClamping(self.robot, slip)
+        self.release = BranchRelease(release)
         self._imu: ImuState | None = None
         self._published_solve_s: float | None = None
         self._pub = self.publisher(Topics.SEA_COMMANDS)
@@ -70,6 +79,7 @@ class SeaTorqueControllerNode(ControllerNode):
             }
         )
         self.create_service(Trigger, "~/reset_fault", self._on_reset)
+        self.create_service(SetBool, "~/branch_release", self._on_release)
         self._reported_fault: str | None = None
         self._commanded = False
         self.start_watchdog(
@@ -84,10 +94,12 @@ class SeaTorqueControllerNode(ControllerNode):
 
     def make_config(
         self, values: dict[str, Any]
-    ) -> tuple[SeaConfig, SeaSetpoint | None, ClampingConfig, SlipBoostConfig]:
+    ) -> tuple[SeaConfig, SeaSetpoint | None, ClampingConfig, SlipBoostConfig, ReleaseConfig]:
         config = SeaConfig.from_params(values, self.robot)
         clamping = ClampingConfig.from_params(values, config.limits.torque_limit_nm)
         slip = SlipBoostConfig.from_params(values)
+        release = ReleaseConfig.from_params(values)
+        check_setpoint(SeaSetpoint(effort=release.hold_nm), config.limits)
         scheduled = None
         if values["setpoint_source"] == "schedule":
             scheduled = scheduled_setpoints(
@@ -100,19 +112,24 @@ class SeaTorqueControllerNode(ControllerNode):
                 values["schedule.model"],
             )
             check_setpoint(scheduled, config.limits)
-        return config, scheduled, clamping, slip
+        return config, scheduled, clamping, slip, release
 
     def clock_reset(self) -> None:
         self.core.clock_reset()
         self.clamping.clock_reset()
         self.slip.clock_reset()
+        self._end_release("clock reset")
 
     def apply_config(
-        self, config: tuple[SeaConfig, SeaSetpoint | None, ClampingConfig, SlipBoostConfig]
+        self,
+        config: tuple[
+            SeaConfig, SeaSetpoint | None, ClampingConfig, SlipBoostConfig, ReleaseConfig
+        ],
     ) -> None:
         self.core.reconfigure(config[0])
         self.clamping.reconfigure(config[2])
         self.slip.reconfigure(config[3])
+        self.release.config = config[4]
         self._use_schedule(config[1])
 
     def diagnostics(self) -> list[Diagnostic]:
@@ -123,6 +140,7 @@ class SeaTorqueControllerNode(ControllerNode):
             "reference_nm": _pair(st.reference_nm),
             "torque_nm": _pair(st.torque_nm),
             "deflection_rad": _pair(st.deflection_rad),
+            "branch_release": self.release.phase,
             "malformed": self.malformed_count,
         }
         if st.fault is not None:
@@ -180,6 +198,8 @@ class SeaTorqueControllerNode(ControllerNode):
             self._clamp(state, self._imu)
         out = self.core.update(state, self.now_s())
         fault = self.core.fault
+        if fault is not None:
+            self._end_release("SEA fault")
         if fault is not None and fault != self._reported_fault:
             self.get_logger().error(f"SEA fault latched, holding the last torque: {fault}")
             self.publish_diagnostics()
@@ -199,7 +219,15 @@ class SeaTorqueControllerNode(ControllerNode):
         scheduled = self.clamping.update(state, imu, self.now_s())
         was_boosting = self.slip.boosting
         setpoint = self.slip.update(state, scheduled, self._boost_bound_nm())
-        self.core.set_setpoint(setpoint)
+        phase = self.release.phase
+        released = self.release.update(state, pipe_attitude_deg(imu)[0])
+        if self.release.phase != phase:
+            self.get_logger().warn(
+                f"branch release: {self.release.phase}"
+                + (f" ({self.release.ended})" if not self.release.armed else "")
+            )
+            self.publish_diagnostics()
+        self.core.set_setpoint(setpoint if released is None else released)
         if self.slip.boosting != was_boosting:
             self.get_logger().warn(
                 f"slip: clamping boosted x{self.slip.boost:.2f}"
@@ -232,6 +260,25 @@ class SeaTorqueControllerNode(ControllerNode):
 
     def _on_e_stop(self, msg: Any) -> None:
         self.core.set_e_stop(bool(msg.data))
+        if msg.data:
+            self._end_release("e-stop")
+
+    def _on_release(self, request: SetBool.Request, response: SetBool.Response) -> Any:
+        if not request.data:
+            response.success, response.message = self.release.disarm("disarmed by request")
+        elif self.params["setpoint_source"] != "online":
+            response.success, response.message = False, "refused: setpoint_source is not online"
+        else:
+            incline = None if self._imu is None else pipe_attitude_deg(self._imu)[0]
+            response.success, response.message = self.release.arm(incline)
+        self.get_logger().info(f"branch release: {response.message}")
+        self.publish_diagnostics()
+        return response
+
+    def _end_release(self, reason: str) -> None:
+        ended, message = self.release.disarm(reason)
+        if ended:
+            self.get_logger().warn(f"branch release: {message}")
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Any:
         response.success, response.message = self.core.reset_fault()
