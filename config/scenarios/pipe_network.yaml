@@ -19,11 +19,13 @@
 #     plane x-y): no module presses the +y wall where the opening is, the robot crosses it
 #     (full stack, sim and can-emulated);
 #   * into the branch: roll the zig-zag plane into the branch's plane, modules 1/3 toward +y
-#     (roll -90°): module 1's front, pressed toward wall A by J1, dives into the swept entry,
-#     but module 2 stays on the main pipe's straight -y wall and the chain WEDGES at the crotch
-#     (0.17 m after the junction), holding, tracks spinning. Rolled +90° (module 2 toward +y)
-#     module 2 dives in and it wedges too. The branch cannot be taken by this chain (nor with
-#     an entry radius of 0.3-0.6 m); the choice is straight on, or stop.
+#     (roll -90°): module 1's front, pressed toward wall A by J1, dives into the swept entry.
+#     With the SEAs clamping as in a straight pipe module 2 stays on the main pipe's straight
+#     -y wall and the chain WEDGES at the crotch (0.17 m after the junction), holding; with
+#     sea_torque_controller's branch release (armed before the roll: a firm hold, then 0 Nm as
+#     module 1 turns in) module 2 follows module 1 into the branch. The route follower arms it
+#     (config/routes/pipe_network_left.yaml completes); rolled +90° (module 2 toward +y) the
+#     chain wedges either way.
 scenario:
   description: >-
     Pipe network, Ø75 mm, μ 0.7: 0.9 m vertical rise, 90° bend (r 0.2 m) into a horizontal run,

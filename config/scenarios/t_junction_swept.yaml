@@ -9,8 +9,10 @@
 # t_junction_*.yaml; docs/control.md "Through the pipe network"):
 #   * straight on: keep roll 0°: no module presses the +y wall, the robot crosses the opening;
 #   * toward the branch: roll -90° (modules 1/3 toward +y, the zig-zag plane in the branch's
-#     plane): module 1's front, pressed toward wall A by J1, dives into the entry, but module 2
-#     stays on the main pipe's straight -y wall and the chain wedges at the crotch, holding.
+#     plane): module 1's front, pressed toward wall A by J1, dives into the entry; with the SEAs
+#     clamping as in a straight pipe module 2 stays on the main pipe's straight -y wall and the
+#     chain wedges at the crotch, holding; with sea_torque_controller's branch release (armed
+#     before the roll) it follows module 1 in (config/routes/t_junction_swept_left.yaml).
 scenario:
   description: >-
     Horizontal Ø75 mm pipe, μ 0.7, with a swept side branch toward +y at 0.95 m (bend r 0.2 m
