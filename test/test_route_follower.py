@@ -10,7 +10,8 @@ import yaml
 from scipy.spatial.transform import Rotation
 
 from crawler_control.route_config import ROUTE_FOLLOWER_SPECS, RouteFollowerConfig
-from crawler_control.route_follower import RouteFollower, RouteMeasurement, State
+from crawler_control.route_follower import RouteFollower
+from crawler_control.route_io import RouteMeasurement, State
 from crawler_model.config import config_dir
 from crawler_model.params import defaults
 from crawler_model.route import RouteError, load_route, parse_route

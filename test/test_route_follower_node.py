@@ -10,8 +10,8 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Float64, String
 
 from crawler_control.route_config import ROUTE_FOLLOWER_SPECS
-from crawler_control.route_follower import State
 from crawler_control.route_follower_node import RouteFollowerNode
+from crawler_control.route_io import State
 from crawler_model.config import config_dir
 from crawler_msgs_py.messages import BodyCommand, Diagnostic, ImuState, Level, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, Services, Topics

@@ -31,8 +31,8 @@ from crawler_control.node_runtime import make_executor
 from crawler_control.odometry_node import OdometryNode
 from crawler_control.roll_alignment import Phase
 from crawler_control.roll_alignment_node import RollAlignmentNode
-from crawler_control.route_follower import State as RouteState
 from crawler_control.route_follower_node import RouteFollowerNode
+from crawler_control.route_io import State as RouteState
 from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
 from crawler_control.teleop_node import TeleopNode
 from crawler_model.config import config_dir

@@ -39,76 +39,27 @@ zero speed when ``cmd_body`` goes stale, and teleop may drive again. A stamp mor
 ``clock_reset_s`` older than the last (or :meth:`clock_reset`: a restarted simulation, the
 odometry starting again at zero) fails a running or paused route: its position is lost.
 
-Its configuration: :mod:`crawler_control.route_config`.
+Its configuration: :mod:`crawler_control.route_config`; its states, input and output:
+:mod:`crawler_control.route_io`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from enum import Enum
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from crawler_control.roll_alignment import wrap_angle
 from crawler_control.route_config import RouteFollowerConfig
+from crawler_control.route_io import (
+    ACTIVE,
+    RollRequest,
+    RouteCommand,
+    RouteMeasurement,
+    State,
+)
 from crawler_model.route import Route
 from crawler_msgs_py.messages import roll_about_axis
-
-
-class State(Enum):
-    IDLE = "idle"
-    CRAWLING = "crawling"
-    STOPPING = "stopping"
-    ALIGNING = "aligning"
-    TRAVERSING = "traversing"
-    PAUSED = "paused"
-    CANCELLED = "cancelled"
-    FAILED = "failed"
-    DONE = "done"
-
-
-ACTIVE = (State.CRAWLING, State.STOPPING, State.ALIGNING, State.TRAVERSING)
-HELD = (State.PAUSED, State.CANCELLED, State.FAILED, State.DONE)
-
-
-@dataclass(frozen=True)
-class RouteMeasurement:
-    """What the robot measures: ``stamp_s`` (s), the odometry's ``distance_m`` along the pipe
-    and ``speed_mps``, the IMU ``orientation`` (x, y, z, w in world) and ``pipe_direction`` (the
-    pipe's direction in base_link, unit, from the joint angles)."""
-
-    stamp_s: float
-    distance_m: float
-    speed_mps: float
-    orientation: tuple[float, float, float, float]
-    pipe_direction: tuple[float, float, float] = (1.0, 0.0, 0.0)
-
-    def axis(self) -> np.ndarray:
-        """The pipe axis in world (unit, toward the robot's front)."""
-        a = Rotation.from_quat(self.orientation).apply(self.pipe_direction)
-        return a / np.linalg.norm(a)
-
-
-@dataclass(frozen=True)
-class RollRequest:
-    """Roll the robot to ``target_rad`` about ``axis`` (world, unit)."""
-
-    axis: tuple[float, float, float]
-    target_rad: float
-
-
-@dataclass(frozen=True)
-class RouteCommand:
-    """``crawl_speed_mps`` for cmd_body (None = publish nothing), ``roll`` a request to send
-    once, ``cancel_roll`` cancel the running roll alignment, ``sea_release`` arm (True) or end
-    (False) the SEAs' branch release (None = no change)."""
-
-    crawl_speed_mps: float | None
-    roll: RollRequest | None = None
-    cancel_roll: bool = False
-    sea_release: bool | None = None
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:

@@ -33,14 +33,8 @@ from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
 from crawler_control.odometry import pipe_direction
 from crawler_control.route_config import ROUTE_FOLLOWER_SPECS, RouteFollowerConfig
-from crawler_control.route_follower import (
-    ACTIVE,
-    RollRequest,
-    RouteCommand,
-    RouteFollower,
-    RouteMeasurement,
-    State,
-)
+from crawler_control.route_follower import RouteFollower
+from crawler_control.route_io import ACTIVE, RollRequest, RouteCommand, RouteMeasurement, State
 from crawler_model.params import ParamSpec
 from crawler_model.route import Route, load_route
 from crawler_msgs_py.messages import BodyCommand, Diagnostic, Level, RobotState
