@@ -6,12 +6,15 @@ Each run is one ``omnicrawler run --json --log BAG --joy-script ...`` (SEAs on, 
 the report: climbed (displacement along the route), peak, max slip, faults, verdict; from the
 bag's ground truth (to measure only): where base_link ended (world, m), in which pipe (``main``
 or ``branches[0]``) and how far along it, and the robot's roll about the pipe axis there, from
-its IMU.
+its IMU; from the bag's ``/diagnostics``: the phases of sea_torque_controller's branch release
+(the operator's button) and when and where (base_link) it let go.
 
     python bench/pipe_network_joy.py [--backends sim,can-emulated] [--only bend_90 ...]
         [--physics-hz 240 --rate 240] [--plots DIR]
 
-Prints ONE JSON object. About 14 min at 240 Hz on this 2-core machine (with other work running).
+Without ``--physics-hz`` / ``--rate`` the runs take ``omnicrawler run``'s defaults (1 kHz
+physics, 200 Hz control). Prints ONE JSON object. About 14 min at 240 Hz on this 2-core machine
+(with other work running).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rosbags.highlevel import AnyReader
 
 from bend_posture import read_bag, roll_deg
 from crawler_model.config import resolve_config
@@ -42,8 +46,8 @@ RUNS = {
 
 
 def end_of_run(bag: Path, scenario: str) -> dict[str, Any]:
-    """Where base_link ended (ground truth), in which pipe and how far along it, and the IMU
-    roll about that pipe's axis there."""
+    """Where base_link ended (ground truth), in which pipe and how far along it, the IMU roll
+    about that pipe's axis there, and the branch release (:func:`branch_release`)."""
     data = read_bag(bag)
     end = data["pose_m"][-1]
     sc = load_scenario(scenario)
@@ -54,7 +58,33 @@ def end_of_run(bag: Path, scenario: str) -> dict[str, Any]:
         "end_along_pipe_m": round(float(s), 4),
         "end_off_axis_m": round(float(dist), 4),
         "end_roll_deg": round(roll_deg(data, scenario, data["pose_t_s"][-1]), 1),
+        **branch_release(bag, data),
     }
+
+
+def branch_release(bag: Path, data: dict[str, Any]) -> dict[str, Any]:
+    """The phases sea_torque_controller's ``torque control`` status reported for its branch
+    release, in order, and the sim time (s) and base_link's position (m) at the first
+    ``released``."""
+    phases: list[str] = []
+    released_s = None
+    with AnyReader([bag]) as reader:
+        wanted = [c for c in reader.connections if c.topic == "/diagnostics"]
+        for conn, _, raw in reader.messages(connections=wanted):
+            msg = reader.deserialize(raw, conn.msgtype)
+            for status in msg.status:
+                if not status.name.endswith("sea_torque_controller: torque control"):
+                    continue
+                phase = {v.key: v.value for v in status.values}.get("branch_release")
+                if phase is not None and (not phases or phases[-1] != phase):
+                    phases.append(phase)
+                    if phase == "released" and released_s is None:
+                        released_s = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    out: dict[str, Any] = {"release_phases": phases, "released_s": released_s}
+    if released_s is not None:
+        k = min(int(np.searchsorted(data["pose_t_s"], released_s)), len(data["pose_t_s"]) - 1)
+        out["released_at_m"] = np.round(data["pose_m"][k], 4).tolist()
+    return out
 
 
 def run_one(name: str, backend: str, directory: Path, args: argparse.Namespace) -> dict[str, Any]:
@@ -63,9 +93,11 @@ def run_one(name: str, backend: str, directory: Path, args: argparse.Namespace) 
     bag = directory / f"bag_{name}_{backend}"
     command = [
         *("omnicrawler", "run", "--scenario", scenario, "--backend", backend),
-        *("--duration", f"{duration:g}", "--joy-script", str(script_path)),
-        *("--physics-hz", f"{args.physics_hz:g}", "--rate", f"{args.rate:g}", "--json"),
+        *("--duration", f"{duration:g}", "--joy-script", str(script_path), "--json"),
     ]
+    for option, value in (("--physics-hz", args.physics_hz), ("--rate", args.rate)):
+        if value is not None:
+            command += [option, f"{value:g}"]
     if args.plots is not None:
         command += ["--plot", str(args.plots / f"{name}_{backend}.png")]
     exe = str(Path(sys.executable).with_name("omnicrawler"))
@@ -89,11 +121,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--backends", default="sim,can-emulated")
     parser.add_argument("--only", nargs="*", choices=sorted(RUNS), default=None)
-    parser.add_argument("--physics-hz", type=float, default=240.0)
-    parser.add_argument("--rate", type=float, default=240.0)
+    parser.add_argument("--physics-hz", type=float, default=None, help="(the run's default)")
+    parser.add_argument("--rate", type=float, default=None, help="(the run's default)")
     parser.add_argument("--plots", type=Path, default=None, help="write each run's --plot here")
     args = parser.parse_args(argv)
-    out: dict[str, Any] = {"physics_hz": args.physics_hz, "runs": {}}
+    out: dict[str, Any] = {"physics_hz": args.physics_hz, "rate_hz": args.rate, "runs": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.only or RUNS:
             for backend in args.backends.split(","):

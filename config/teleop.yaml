@@ -11,3 +11,4 @@
     scale_angular_turbo:
       roll: 0.6              # rad/s
     joy_timeout_s: 0.5       # joystick silence that stops the robot; largest |clock - Joy stamp|, s
+    sea_controller_node: sea_torque_controller  # read-only; its branch_release service is called

@@ -12,3 +12,4 @@
       roll: 3                    # right stick left/right: roll about the pipe axis
     e_stop_button: 1             # circle latches the e-stop
     reset_e_stop_buttons: [8, 9] # share + options pressed together clear it
+    branch_release_button: 0     # cross (deadman held): arm the SEAs' branch release (junction)

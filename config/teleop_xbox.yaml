@@ -11,3 +11,4 @@
       roll: 3                    # right stick left/right: roll about the pipe axis
     e_stop_button: 1             # B latches the e-stop
     reset_e_stop_buttons: [6, 7] # Back + Start pressed together clear it
+    branch_release_button: 0     # A (deadman held): arm the SEAs' branch release (junction)

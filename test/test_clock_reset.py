@@ -14,7 +14,8 @@ from crawler_control.roll_alignment import Phase, RollAlignment, RollAlignmentCo
 from crawler_control.roll_alignment_node import RollAlignmentNode
 from crawler_control.sea_control import SeaConfig, SeaTorqueController
 from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
-from crawler_control.teleop import JoySample, JoyTeleop, TeleopConfig
+from crawler_control.teleop import JoySample, JoyTeleop
+from crawler_control.teleop_config import TeleopConfig
 from crawler_control.teleop_node import TeleopNode
 from crawler_model.config import RobotParams
 from crawler_msgs_py.messages import BodyCommand, ImuState, RobotState, SeaSetpoint

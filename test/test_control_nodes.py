@@ -37,7 +37,7 @@ from crawler_control.roll_alignment import ROLL_ALIGNMENT_SPECS
 from crawler_control.roll_alignment_node import RollAlignmentNode
 from crawler_control.sea_control import scheduled_setpoints, sea_specs
 from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
-from crawler_control.teleop import TELEOP_SPECS
+from crawler_control.teleop_config import TELEOP_SPECS
 from crawler_control.teleop_node import TeleopNode
 from crawler_model.config import RobotParams, config_dir, load_robot_file
 from crawler_model.params import defaults

@@ -1,6 +1,7 @@
 """The pipe network of issue 13: swept branches in the scenario format and the world, the
-operator's joy scripts (a quarter turn of roll, timed at teleop's turbo rate), and short runs of
-them through the whole stack (240 Hz). The full passes are in bench/pipe_network_joy.py."""
+operator's joy scripts (their rolls timed at teleop's turbo rate, the branch release pressed
+before the roll into the branch), and short runs of them through the whole stack (240 Hz). The
+full passes are in bench/pipe_network_joy.py."""
 
 import itertools
 import math
@@ -20,13 +21,15 @@ from crawler_model.scenario import ScenarioError, load_scenario
 ROOT = Path(__file__).parents[1]
 RATE = {"physics_hz": 240.0, "rate_hz": 240.0}
 SCRIPTS = ROOT / "config" / "joy_scripts"
-#: script -> the rolls (deg, in order) it commands at teleop's turbo scale
+#: script -> the rolls (deg, in order) it commands at teleop's turbo scale: quarter turns, but
+#: network_branch's choice, which rolls from where the horizontal run's drift left the robot
+#: (≈ -170°) to -90° (88.6° of roll per 90° commanded)
 ROLLS = {
     "bend_90_roll_through": [-90.0],
     "t_junction_branch": [-90.0],
     "t_junction_straight": [],
     "network_straight": [-90.0],
-    "network_branch": [-90.0, 90.0],
+    "network_branch": [-90.0, 81.5],
 }
 
 
@@ -74,7 +77,7 @@ def test_the_swept_branch_opens_the_main_pipe_over_its_entry_only() -> None:
 
 
 @pytest.mark.parametrize("name", sorted(ROLLS))
-def test_each_roll_of_a_script_is_a_quarter_turn_at_the_turbo_rate(name: str) -> None:
+def test_each_roll_of_a_script_is_as_planned_at_the_turbo_rate(name: str) -> None:
     teleop = read_yaml(resolve_config("teleop.yaml"))["/**/teleop"]["ros__parameters"]
     rate = teleop["scale_angular_turbo"]["roll"]  # rad/s with deadman + turbo
     steps = load_joy_script(SCRIPTS / f"{name}.yaml").steps
@@ -87,6 +90,22 @@ def test_each_roll_of_a_script_is_a_quarter_turn_at_the_turbo_rate(name: str) ->
             rolls.append(math.degrees(axes["roll"] * rate * (nxt.t_s - step.t_s)))
     assert rolls == pytest.approx(ROLLS[name], abs=0.1)
     assert not dict(steps[-1].axes)  # everything released at the end
+
+
+@pytest.mark.parametrize("name", sorted(ROLLS))
+def test_the_branch_scripts_arm_the_release_at_rest_before_the_roll_into_the_branch(
+    name: str,
+) -> None:
+    steps = load_joy_script(SCRIPTS / f"{name}.yaml").steps
+    presses = [i for i, s in enumerate(steps) if "branch" in s.buttons]  # the role, any pad
+    if not name.endswith("branch"):
+        assert presses == []
+        return
+    (i,) = presses  # one fresh press: the step before it has the button released
+    last_roll = max(j for j, s in enumerate(steps) if "roll" in dict(s.axes))
+    assert "deadman" in steps[i].buttons and not dict(steps[i].axes)  # at rest, driving
+    assert all("crawl" not in dict(s.axes) for s in steps[i:last_roll])  # then the roll
+    assert all("deadman" in s.buttons for s in steps[i:-1])  # held until the end
 
 
 def test_the_route_keeps_one_position_per_stamp() -> None:

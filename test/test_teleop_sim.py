@@ -62,7 +62,7 @@ def test_bad_joy_scripts_are_refused_with_the_field(steps, needle):
 
 def test_joy_script_binds_roles_to_the_pad_and_plays_at_its_rate():
     from crawler_bringup.joy_script import JoyPlayer, load_joy_script
-    from crawler_control.teleop import TeleopConfig
+    from crawler_control.teleop_config import TeleopConfig
 
     pad = TeleopConfig.from_params({"axis_angular.roll": -1, "reset_e_stop_buttons": []})
     steps = load_joy_script(ROOT / "config" / "joy_scripts" / "climb_and_release.yaml").bind(pad)
@@ -74,6 +74,9 @@ def test_joy_script_binds_roles_to_the_pad_and_plays_at_its_rate():
     no_turbo = TeleopConfig.from_params({"enable_turbo_button": -1})
     with pytest.raises(JoyScriptError, match="'turbo' is unused"):
         script({"t_s": 0.0, "buttons": ["turbo"]}).bind(no_turbo)
+    (branch,) = script({"t_s": 0.0, "buttons": ["deadman", "branch"]}).bind(pad)
+    assert branch.buttons[pad.branch_release_button] == branch.buttons[pad.enable_button] == 1
+    assert sum(branch.buttons) == 2
 
 
 # -- through the stack -----------------------------------------------------------------------

@@ -16,14 +16,15 @@ A script is a YAML (or JSON) file::
 
 Roles name the teleop mapping, so a script works with any pad profile: buttons ``deadman``
 (``enable_button``), ``turbo`` (``enable_turbo_button``), ``e_stop`` (``e_stop_button``),
-``reset`` (every button of ``reset_e_stop_buttons``); axes ``crawl`` (``axis_linear.x``) and
+``reset`` (every button of ``reset_e_stop_buttons``), ``branch`` (``branch_release_button``);
+axes ``crawl`` (``axis_linear.x``) and
 ``roll`` (``axis_angular.roll``). Before the first step and after the script's last step the
 state of the nearest step holds (the last step holds until the run ends).
 
 :class:`JoyScriptFile` is the typed model of the format; :func:`load_joy_script` parses and
-validates a file; :meth:`JoyScript.bind` resolves the roles
-against a :class:`~crawler_control.teleop.TeleopConfig`; :class:`JoyPlayer` says when a message
-is due.
+validates a file; :meth:`JoyScript.bind` resolves the roles against a
+:class:`~crawler_control.teleop_config.TeleopConfig`; :class:`JoyPlayer` says when a message is
+due.
 """
 
 from __future__ import annotations
@@ -37,11 +38,11 @@ from typing import Annotated, Any
 import yaml
 from pydantic import AfterValidator, Field, PlainValidator, model_validator
 
-from crawler_control.teleop import UNUSED, TeleopConfig
+from crawler_control.teleop_config import UNUSED, TeleopConfig
 from crawler_model.config import read_yaml
 from crawler_model.schemas import Finite, Flag, Section, parse
 
-BUTTON_ROLES = ("deadman", "turbo", "e_stop", "reset")
+BUTTON_ROLES = ("deadman", "turbo", "e_stop", "reset", "branch")
 AXIS_ROLES = ("crawl", "roll")
 _MAX_INDEX = 63
 
@@ -162,6 +163,7 @@ class JoyScript:
             "turbo": (config.enable_turbo_button,),
             "e_stop": (config.e_stop_button,),
             "reset": config.reset_combo,
+            "branch": (config.branch_release_button,),
         }
         axis_of = {"crawl": config.axis_linear_x, "roll": config.axis_angular_roll}
 

@@ -9,6 +9,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from crawler_control.sea_release import SEA_CONTROLLER_NODE
 from crawler_model.params import ParamSpec, from_fields, resolve
 
 ROUTE_FOLLOWER_SPECS: tuple[ParamSpec, ...] = (
@@ -114,12 +115,7 @@ ROUTE_FOLLOWER_SPECS: tuple[ParamSpec, ...] = (
         "the roll_alignment node whose pipe_axis is set before each roll (relative name)",
         read_only=True,
     ),
-    ParamSpec(
-        "sea_controller_node",
-        "sea_torque_controller",
-        "the sea_torque_controller node whose branch_release service is called (relative name)",
-        read_only=True,
-    ),
+    SEA_CONTROLLER_NODE,
 )
 
 

@@ -58,6 +58,15 @@ RELEASE_SPECS = (
 )
 
 
+#: The parameter of a node that asks for the release (route_follower, teleop): which node.
+SEA_CONTROLLER_NODE = ParamSpec(
+    "sea_controller_node",
+    "sea_torque_controller",
+    "the sea_torque_controller node whose branch_release service is called (relative name)",
+    read_only=True,
+)
+
+
 @dataclass(frozen=True)
 class ReleaseConfig:
     """The `RELEASE_SPECS` values, named without their ``release.`` prefix. Raises ValueError

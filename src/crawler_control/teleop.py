@@ -24,159 +24,33 @@ returns what to publish. Rules:
   ``e_stop``, which clears nothing; until then a restarted bridge latches again from the
   request). When the bridge reports the e-stop cleared (by anyone's reset) the deadman must be
   released once before motion resumes. Teleop never asks for anything at start: a restarted
-  teleop learns a latched e-stop from the bridge.
+  teleop learns a latched e-stop from the bridge;
+* branch release (``branch_release_button``, for a swept side branch): its press (a rising
+  edge between two accepted samples) while driving is allowed (the deadman held, no e-stop)
+  asks sea_torque_controller to arm its branch release (:attr:`TeleopOutput.branch_release`
+  ``True``; :mod:`crawler_control.sea_release`: a firm clamping, then 0 Nm as module 1 turns
+  in), so the operator presses it at the stop before the junction, before the roll into the
+  branch's plane. The end of driving — the deadman released, the e-stop, joystick silence, a
+  reconfiguration — ends it (``False``), as the route follower ends it at any hold; only a
+  release teleop asked for and that was not refused (:meth:`JoyTeleop.release_answered`) is
+  ended, so teleop never ends another node's.
 
 Index ``-1`` means "unused" for every axis and button except the deadman, which is mandatory.
-
-:data:`TELEOP_SPECS` is the teleop node's parameter table: its defaults (the Xbox layout of
-``config/teleop.yaml`` + ``config/teleop_xbox.yaml``) are the only defaults of the mapping, and
-:meth:`TeleopConfig.from_params` builds the configuration from it.
+The mapping and its parameter table (:data:`TELEOP_SPECS`, the only defaults) are
+:mod:`crawler_control.teleop_config`'s.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import StrEnum
-from typing import Any
 
-from crawler_model.params import ParamSpec, resolve
+from crawler_control.teleop_config import UNUSED, TeleopConfig
 from crawler_msgs_py.messages import BodyCommand
 
-UNUSED = -1
-_MAX_BUTTON = 63
-_MAX_AXIS = 31
 #: Joy axes may exceed [-1, 1] by this much (rounding in drivers); used clipped to [-1, 1].
 AXIS_TOLERANCE = 1e-3
-
-TELEOP_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("enable_button", 4, "deadman button index; held = motion allowed", 0, _MAX_BUTTON),
-    ParamSpec(
-        "enable_turbo_button",
-        5,
-        "button index that selects the turbo scales while the deadman is held (-1 = unused)",
-        -1,
-        _MAX_BUTTON,
-    ),
-    ParamSpec("axis_linear.x", 1, "axis index of the crawl speed (-1 = unused)", -1, _MAX_AXIS),
-    ParamSpec("scale_linear.x", 0.05, "crawl speed at full stick, m/s", -0.5, 0.5),
-    ParamSpec("scale_linear_turbo.x", 0.1, "crawl speed at full stick with turbo, m/s", -0.5, 0.5),
-    ParamSpec(
-        "axis_angular.roll",
-        3,
-        "axis index of the roll rate about the pipe axis (-1 = unused)",
-        -1,
-        _MAX_AXIS,
-    ),
-    ParamSpec("scale_angular.roll", 0.3, "roll rate at full stick, rad/s", -2.0, 2.0),
-    ParamSpec(
-        "scale_angular_turbo.roll", 0.6, "roll rate at full stick with turbo, rad/s", -2.0, 2.0
-    ),
-    ParamSpec(
-        "e_stop_button", 1, "button index that latches the e-stop (-1 = unused)", -1, _MAX_BUTTON
-    ),
-    ParamSpec(
-        "reset_e_stop_buttons",
-        [6, 7],
-        "button indices that clear the e-stop when all are freshly pressed together "
-        "(-1 entries are ignored; all -1 = reset by service only)",
-        -1,
-        _MAX_BUTTON,
-    ),
-    ParamSpec(
-        "joy_timeout_s",
-        0.5,
-        "joystick silence that stops the robot, and the largest |clock - Joy stamp| accepted, s",
-        0.05,
-        5.0,
-    ),
-)
-
-
-@dataclass(frozen=True)
-class TeleopConfig:
-    """Mapping and safety settings: indices into Joy axes/buttons, scales at full stick (m/s,
-    rad/s), joystick timeout (s). Build it with :meth:`from_params` (the defaults are
-    :data:`TELEOP_SPECS`').
-
-    Raises ValueError on construction if an index is below -1, the deadman is unused, the
-    reset combination contains the e-stop button, or ``joy_timeout_s`` is not positive.
-    """
-
-    enable_button: int
-    enable_turbo_button: int
-    axis_linear_x: int
-    scale_linear_x: float
-    scale_linear_turbo_x: float
-    axis_angular_roll: int
-    scale_angular_roll: float
-    scale_angular_turbo_roll: float
-    e_stop_button: int
-    reset_e_stop_buttons: tuple[int, ...]
-    joy_timeout_s: float
-
-    @classmethod
-    def from_params(cls, values: Mapping[str, Any] | None = None) -> TeleopConfig:
-        """From teleop parameter values (:data:`TELEOP_SPECS` names; the others take their
-        defaults). Raises ValueError for an unknown, bad or inconsistent value."""
-        v = resolve(TELEOP_SPECS, values)
-        return cls(
-            enable_button=v["enable_button"],
-            enable_turbo_button=v["enable_turbo_button"],
-            axis_linear_x=v["axis_linear.x"],
-            scale_linear_x=v["scale_linear.x"],
-            scale_linear_turbo_x=v["scale_linear_turbo.x"],
-            axis_angular_roll=v["axis_angular.roll"],
-            scale_angular_roll=v["scale_angular.roll"],
-            scale_angular_turbo_roll=v["scale_angular_turbo.roll"],
-            e_stop_button=v["e_stop_button"],
-            reset_e_stop_buttons=tuple(v["reset_e_stop_buttons"]),
-            joy_timeout_s=v["joy_timeout_s"],
-        )
-
-    def __post_init__(self) -> None:
-        if self.enable_button < 0:
-            raise ValueError("enable_button: the deadman is mandatory (index >= 0)")
-        indices = (
-            self.enable_turbo_button,
-            self.axis_linear_x,
-            self.axis_angular_roll,
-            self.e_stop_button,
-            *self.reset_e_stop_buttons,
-        )
-        if any(i < UNUSED for i in indices):
-            raise ValueError("indices must be >= -1 (-1 = unused)")
-        if self.e_stop_button != UNUSED and self.e_stop_button in self.reset_e_stop_buttons:
-            raise ValueError("reset_e_stop_buttons must not contain the e-stop button")
-        if not (self.joy_timeout_s > 0.0 and math.isfinite(self.joy_timeout_s)):
-            raise ValueError(f"joy_timeout_s must be > 0, got {self.joy_timeout_s}")
-        scales = (
-            self.scale_linear_x,
-            self.scale_linear_turbo_x,
-            self.scale_angular_roll,
-            self.scale_angular_turbo_roll,
-        )
-        if not all(math.isfinite(s) for s in scales):
-            raise ValueError("scales must be finite")
-
-    @property
-    def reset_combo(self) -> tuple[int, ...]:
-        """The reset buttons in use (empty = button reset disabled)."""
-        return tuple(b for b in self.reset_e_stop_buttons if b != UNUSED)
-
-    @property
-    def axes_needed(self) -> int:
-        """Minimum length of Joy.axes for this mapping."""
-        return max(self.axis_linear_x, self.axis_angular_roll) + 1
-
-    @property
-    def buttons_needed(self) -> int:
-        """Minimum length of Joy.buttons for this mapping."""
-        return (
-            max(self.enable_button, self.enable_turbo_button, self.e_stop_button, *self.reset_combo)
-            + 1
-        )
 
 
 @dataclass(frozen=True)
@@ -203,13 +77,15 @@ class TeleopOutput:
     command: a body command to publish now, or None (publish nothing);
     e_stop: the e-stop as teleop sees it (the bridge's latch, or its own request pending);
     rejected: why the input sample was rejected, or None;
-    request: what to ask of the bridge's latch now, or None.
+    request: what to ask of the bridge's latch now, or None;
+    branch_release: arm (True) or end (False) the SEAs' branch release now, or None.
     """
 
     command: BodyCommand | None
     e_stop: bool
     rejected: str | None = None
     request: EStopRequest | None = None
+    branch_release: bool | None = None
 
 
 @dataclass
@@ -226,6 +102,9 @@ class _State:
     combo_pressed: bool = False
     timed_out: bool = False
     rejected_count: int = 0
+    branch_pressed: bool = False
+    release_armed: bool = False  # teleop asked for the branch release; not refused, not ended
+    arms_pending: int = 0  # arm requests not answered yet
 
 
 class JoyTeleop:
@@ -237,9 +116,11 @@ class JoyTeleop:
 
     def clock_reset(self) -> None:
         """The clock went back (a restarted simulation): forget the old clock's stamps, so the
-        new clock's Joy messages are accepted; the e-stop state stays."""
+        new clock's Joy messages are accepted; the e-stop state stays. The branch release is
+        forgotten (sea_torque_controller ends it at a clock reset)."""
         self._s.last_stamp_s = -math.inf
         self._s.last_accept_s = None
+        self._s.release_armed = False
 
     # -- inspection -------------------------------------------------------------------------
     @property
@@ -259,6 +140,11 @@ class JoyTeleop:
         return self._s.moving
 
     @property
+    def branch_release(self) -> bool:
+        """True while teleop's branch release stands (asked for, not refused, not ended)."""
+        return self._s.release_armed
+
+    @property
     def timed_out(self) -> bool:
         """True after joystick silence stopped the robot, until the next accepted sample."""
         return self._s.timed_out
@@ -275,13 +161,24 @@ class JoyTeleop:
 
     # -- configuration ----------------------------------------------------------------------
     def reconfigure(self, config: TeleopConfig) -> TeleopOutput:
-        """Swap the mapping; stops any motion (one zero command if moving)."""
+        """Swap the mapping; stops any motion (one zero command if moving) and ends teleop's
+        branch release."""
         self.config = config
         return self.stop()
 
     def stop(self) -> TeleopOutput:
-        """Stop driving: one zero command if moving, else nothing."""
-        return TeleopOutput(self._stop(), self.e_stop)
+        """Stop driving: one zero command if moving, and the end of teleop's branch release;
+        else nothing."""
+        return self._stopped()
+
+    def release_answered(self, accepted: bool) -> None:
+        """sea_torque_controller answered an arm request (False also when it could not be
+        asked). Refused: there is nothing of teleop's to end — unless a newer arm request is
+        still unanswered."""
+        s = self._s
+        s.arms_pending = max(0, s.arms_pending - 1)
+        if not accepted and s.arms_pending == 0:
+            s.release_armed = False
 
     # -- steps ------------------------------------------------------------------------------
     def validate(self, joy: JoySample, now_s: float) -> str | None:
@@ -338,6 +235,9 @@ class JoyTeleop:
             request = self._latch("e-stop button")
         combo_edge = combo_pressed and not s.combo_pressed
         s.e_stop_pressed, s.combo_pressed = e_stop_pressed, combo_pressed
+        branch_pressed = pressed(cfg.branch_release_button)
+        branch_edge = branch_pressed and not s.branch_pressed
+        s.branch_pressed = branch_pressed
         if combo_edge and self.e_stop and not e_stop_pressed:
             request = EStopRequest.RESET
 
@@ -345,7 +245,7 @@ class JoyTeleop:
         if s.rearm_needed and not deadman:
             s.rearm_needed = False
         if self.e_stop or s.rearm_needed or not deadman:
-            return TeleopOutput(self._stop(), self.e_stop, request=request)
+            return self._stopped(request)
         turbo = pressed(cfg.enable_turbo_button)
         lin = cfg.scale_linear_turbo_x if turbo else cfg.scale_linear_x
         rot = cfg.scale_angular_turbo_roll if turbo else cfg.scale_angular_roll
@@ -354,10 +254,14 @@ class JoyTeleop:
             return 0.0 if i == UNUSED else min(max(float(joy.axes[i]), -1.0), 1.0)
 
         s.moving = True
+        release = None
+        if branch_edge:
+            s.release_armed, s.arms_pending, release = True, s.arms_pending + 1, True
         return TeleopOutput(
             BodyCommand(lin * axis(cfg.axis_linear_x), rot * axis(cfg.axis_angular_roll)),
             self.e_stop,
             request=request,
+            branch_release=release,
         )
 
     def tick(self, now_s: float) -> TeleopOutput:
@@ -366,21 +270,21 @@ class JoyTeleop:
         last = s.last_accept_s
         if s.moving and last is not None and now_s - last > self.config.joy_timeout_s:
             s.timed_out = True
-            return TeleopOutput(self._stop(), self.e_stop)
+            return self._stopped()
         return TeleopOutput(None, self.e_stop)
 
     def bridge_state(self, latched: bool) -> TeleopOutput:
         """The bridge reported its latch (``e_stop_state``). Latched: teleop follows it (its own
-        request is answered; one zero command if moving). Cleared: the deadman must be released
-        once before motion resumes; a clear reported while teleop's request is pending is older
-        than the request and changes nothing."""
+        request is answered; one zero command if moving, its branch release ended). Cleared:
+        the deadman must be released once before motion resumes; a clear reported while
+        teleop's request is pending is older than the request and changes nothing."""
         s, was = self._s, self.e_stop
         s.bridge_latched = latched
         if latched:
             s.requested = False
             s.e_stop_reason = s.e_stop_reason or "latched at the bridge"
         self._cleared(was)
-        return TeleopOutput(self._stop() if self.e_stop else None, self.e_stop)
+        return self._stopped() if self.e_stop else TeleopOutput(None, self.e_stop)
 
     def reset_answered(self, success: bool) -> TeleopOutput:
         """The bridge answered teleop's reset request. On success teleop's own request is over:
@@ -408,8 +312,11 @@ class JoyTeleop:
         s.announced = True
         return EStopRequest.LATCH
 
-    def _stop(self) -> BodyCommand | None:
-        if not self._s.moving:
-            return None
-        self._s.moving = False
-        return BodyCommand()
+    def _stopped(self, request: EStopRequest | None = None) -> TeleopOutput:
+        """The end of driving: one zero command if moving, the end of teleop's branch release
+        if it stands, and ``request``."""
+        s = self._s
+        command = BodyCommand() if s.moving else None
+        release = False if s.release_armed else None
+        s.moving = s.release_armed = False
+        return TeleopOutput(command, self.e_stop, request=request, branch_release=release)

@@ -1,11 +1,14 @@
 """teleop node: ``joy`` → ``cmd_body``; the e-stop button and reset combination to the
-bridge's latch (``e_stop`` topic, ``reset_e_stop`` service), whose ``e_stop_state`` it follows.
+bridge's latch (``e_stop`` topic, ``reset_e_stop`` service), whose ``e_stop_state`` it follows;
+the branch release button to sea_torque_controller's branch release
+(``<sea_controller_node>/branch_release``, std_srvs/SetBool: true at the press, false at the end
+of driving).
 
 Thin shell around :class:`crawler_control.teleop.JoyTeleop` (the rules are documented there).
 Teleop publishes nothing at start: a restarted teleop learns a latched e-stop from the bridge's
-latched ``e_stop_state``. Pad profiles: ``config/teleop.yaml`` (scales, timeout) plus
-``config/teleop_xbox.yaml`` or ``config/teleop_ps.yaml`` (axis and button indices); the
-parameter defaults (:data:`crawler_control.teleop.TELEOP_SPECS`) are the Xbox layout.
+latched ``e_stop_state``. ``config/teleop.yaml`` (scales, timeout, the SEA node) plus the pad
+profile ``config/teleop_xbox.yaml`` or ``config/teleop_ps.yaml`` (axis and button indices); the
+parameter defaults (:data:`crawler_control.teleop_config.TELEOP_SPECS`) are the Xbox layout.
 """
 
 from __future__ import annotations
@@ -15,17 +18,12 @@ from typing import Any
 
 from diagnostic_msgs.srv import AddDiagnostics
 from std_msgs.msg import Bool
+from std_srvs.srv import SetBool
 
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
-from crawler_control.teleop import (
-    TELEOP_SPECS,
-    EStopRequest,
-    JoySample,
-    JoyTeleop,
-    TeleopConfig,
-    TeleopOutput,
-)
+from crawler_control.teleop import EStopRequest, JoySample, JoyTeleop, TeleopOutput
+from crawler_control.teleop_config import TELEOP_SPECS, TeleopConfig
 from crawler_model.params import ParamSpec
 from crawler_msgs_py.messages import Diagnostic, Level, stamp_to_s
 from crawler_msgs_py.names import Services, Topics
@@ -41,6 +39,8 @@ class TeleopNode(ControllerNode):
         self._cmd_pub = self.publisher(Topics.BODY_COMMAND)
         self._e_stop_pub = self.publisher(Topics.E_STOP)
         self._reset = self.create_client(AddDiagnostics, Services.RESET_E_STOP)
+        sea_node = self.config.sea_controller_node
+        self._release = self.create_client(SetBool, f"{sea_node}/branch_release")
         self.subscribe({Topics.JOY: self._on_joy, Topics.E_STOP_STATE: self._on_e_stop_state})
         self._shown_e_stop = False
         self._timer = self.create_timer(self.config.joy_timeout_s / 5.0, self._on_tick)
@@ -66,6 +66,7 @@ class TeleopNode(ControllerNode):
         values = {
             "e_stop": core.e_stop,
             "moving": core.moving,
+            "branch_release": "asked" if core.branch_release else "off",
             "joy_age_s": "never" if age is None else f"{age:.3f}",
             "rejected": core.rejected_count,
             "last_rejected": self.last_rejected,
@@ -118,6 +119,30 @@ class TeleopNode(ControllerNode):
         (log.info if response.success else log.warning)(f"reset_e_stop: {response.message}")
         self._emit(self.core.reset_answered(response.success))
 
+    def _request_release(self, arm: bool) -> None:
+        """Arm (True) or end (False) the SEAs' branch release. A refused arm or a missing
+        service is logged (throttled) and told to the core (nothing of teleop's to end); teleop
+        drives on either way."""
+        what = "arm" if arm else "end"
+        if not self._release.service_is_ready():
+            self.warn(f"{self._release.srv_name} not available: cannot {what} the branch release")
+            if arm:
+                self.core.release_answered(False)
+            return
+
+        def done(future: Any) -> None:
+            result = future.result()
+            accepted = result is not None and result.success
+            message = "no answer" if result is None else result.message
+            if arm:
+                self.core.release_answered(accepted)
+            if arm and not accepted:
+                self.warn(f"branch release (arm) refused: {message}")
+            else:  # an end refused is one already ended there (e-stop, incline)
+                self.get_logger().info(f"branch release ({what}): {message}")
+
+        self._release.call_async(SetBool.Request(data=arm)).add_done_callback(done)
+
     def _emit(self, out: TeleopOutput) -> None:
         if out.command is not None:
             self._cmd_pub.publish(out.command.to_msg())
@@ -127,6 +152,8 @@ class TeleopNode(ControllerNode):
             self._e_stop_pub.publish(Bool(data=False))
         elif out.request is EStopRequest.RESET:
             self._request_reset()
+        if out.branch_release is not None:
+            self._request_release(out.branch_release)
         if out.e_stop != self._shown_e_stop:
             self._shown_e_stop = out.e_stop
             if out.e_stop:
