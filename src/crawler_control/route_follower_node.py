@@ -27,11 +27,12 @@ import numpy as np
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import Trigger
 
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
 from crawler_control.odometry import pipe_direction
+from crawler_control.release_client import BranchReleaseClient
 from crawler_control.route_config import ROUTE_FOLLOWER_SPECS, RouteFollowerConfig
 from crawler_control.route_follower import RouteFollower
 from crawler_control.route_io import ACTIVE, RollRequest, RouteCommand, RouteMeasurement, State
@@ -70,8 +71,7 @@ class RouteFollowerNode(ControllerNode):
         roll_node = self.config.roll_alignment_node
         self._set_params = self.create_client(SetParameters, f"{roll_node}/set_parameters")
         self._roll_cancel = self.create_client(Trigger, Services.ROLL_CANCEL)
-        sea_node = self.config.sea_controller_node
-        self._release = self.create_client(SetBool, f"{sea_node}/branch_release")
+        self._release = BranchReleaseClient(self, self.config.sea_controller_node)
         self.subscribe(
             {
                 Topics.ODOM: self._on_odom,
@@ -188,7 +188,7 @@ class RouteFollowerNode(ControllerNode):
             if out.roll is not None:
                 self._request_roll(out.roll)
             if out.sea_release is not None:
-                self._request_release(out.sea_release)
+                self._release.request(out.sea_release)
         core = self.core
         changed = core.state is not self._reported
         if changed:
@@ -231,24 +231,6 @@ class RouteFollowerNode(ControllerNode):
                 )
 
         self._set_params.call_async(request).add_done_callback(done)
-
-    def _request_release(self, arm: bool) -> None:
-        """Arm or end the SEAs' branch release; a refusal or a missing service is logged (the
-        route goes on: without the release the junction's turn fails as a mismatch)."""
-        what = "arm" if arm else "end"
-        if not self._release.service_is_ready():
-            self.get_logger().warning(f"{self._release.srv_name} not available: cannot {what}")
-            return
-
-        def done(future: Any) -> None:
-            result = future.result()
-            if result is None or not result.success:
-                reason = "" if result is None else result.message
-                self.get_logger().warning(f"branch release ({what}) refused: {reason}")
-            else:
-                self.get_logger().info(f"branch release ({what}): {result.message}")
-
-        self._release.call_async(SetBool.Request(data=arm)).add_done_callback(done)
 
     def _progress_values(self) -> dict[str, str]:
         core = self.core

@@ -18,10 +18,10 @@ from typing import Any
 
 from diagnostic_msgs.srv import AddDiagnostics
 from std_msgs.msg import Bool
-from std_srvs.srv import SetBool
 
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
+from crawler_control.release_client import BranchReleaseClient
 from crawler_control.teleop import EStopRequest, JoySample, JoyTeleop, TeleopOutput
 from crawler_control.teleop_config import TELEOP_SPECS, TeleopConfig
 from crawler_model.params import ParamSpec
@@ -39,8 +39,7 @@ class TeleopNode(ControllerNode):
         self._cmd_pub = self.publisher(Topics.BODY_COMMAND)
         self._e_stop_pub = self.publisher(Topics.E_STOP)
         self._reset = self.create_client(AddDiagnostics, Services.RESET_E_STOP)
-        sea_node = self.config.sea_controller_node
-        self._release = self.create_client(SetBool, f"{sea_node}/branch_release")
+        self._release = BranchReleaseClient(self, self.config.sea_controller_node)
         self.subscribe({Topics.JOY: self._on_joy, Topics.E_STOP_STATE: self._on_e_stop_state})
         self._shown_e_stop = False
         self._timer = self.create_timer(self.config.joy_timeout_s / 5.0, self._on_tick)
@@ -119,30 +118,6 @@ class TeleopNode(ControllerNode):
         (log.info if response.success else log.warning)(f"reset_e_stop: {response.message}")
         self._emit(self.core.reset_answered(response.success))
 
-    def _request_release(self, arm: bool) -> None:
-        """Arm (True) or end (False) the SEAs' branch release. A refused arm or a missing
-        service is logged (throttled) and told to the core (nothing of teleop's to end); teleop
-        drives on either way."""
-        what = "arm" if arm else "end"
-        if not self._release.service_is_ready():
-            self.warn(f"{self._release.srv_name} not available: cannot {what} the branch release")
-            if arm:
-                self.core.release_answered(False)
-            return
-
-        def done(future: Any) -> None:
-            result = future.result()
-            accepted = result is not None and result.success
-            message = "no answer" if result is None else result.message
-            if arm:
-                self.core.release_answered(accepted)
-            if arm and not accepted:
-                self.warn(f"branch release (arm) refused: {message}")
-            else:  # an end refused is one already ended there (e-stop, incline)
-                self.get_logger().info(f"branch release ({what}): {message}")
-
-        self._release.call_async(SetBool.Request(data=arm)).add_done_callback(done)
-
     def _emit(self, out: TeleopOutput) -> None:
         if out.command is not None:
             self._cmd_pub.publish(out.command.to_msg())
@@ -153,7 +128,8 @@ class TeleopNode(ControllerNode):
         elif out.request is EStopRequest.RESET:
             self._request_reset()
         if out.branch_release is not None:
-            self._request_release(out.branch_release)
+            arm = out.branch_release
+            self._release.request(arm, self.core.release_answered if arm else None)
         if out.e_stop != self._shown_e_stop:
             self._shown_e_stop = out.e_stop
             if out.e_stop:
