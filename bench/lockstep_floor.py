@@ -31,6 +31,7 @@ from typing import Any
 
 SCENARIO = "vertical_acrylic"
 PHYSICS_HZ = 1000.0
+CYCLE_S = 0.005  # the boards' SEA loop, robot.yaml control_rates.sea_hz
 WINDOW_S = 3.0
 
 #: node -> topics it subscribes to in the bringup (besides /clock, which every node but the
@@ -54,28 +55,18 @@ def _sample() -> Any:
     backend.start()
     try:
         backend.write(backend.initial_command())
-        backend.advance(0.005)
+        backend.advance(CYCLE_S)
         return backend.read()
     finally:
         backend.stop()
 
 
-def raw_us(cycles: int = 600) -> float:
-    """Wall µs per 200 Hz cycle of the raw SimBackend loop (five steps, one read)."""
-    from crawler_sim_bridge.backend import SimBackend
+def raw_us() -> float:
+    """Wall µs per 200 Hz cycle of the raw SimBackend loop (five steps, one read): the raw row
+    of ``bench/sim_rtf.py``."""
+    import sim_rtf  # bench/ is on the path of a bench script
 
-    backend = SimBackend(SCENARIO, physics_hz=PHYSICS_HZ)
-    backend.start()
-    try:
-        command = backend.initial_command()
-        start = time.perf_counter()
-        for _ in range(cycles):
-            backend.write(command)
-            backend.advance(0.005)
-            backend.read()
-        return (time.perf_counter() - start) / cycles * 1e6
-    finally:
-        backend.stop()
+    return 1e6 * CYCLE_S / sim_rtf.raw(PHYSICS_HZ, 1.0 / CYCLE_S)["rtf"]
 
 
 def floor(
@@ -111,7 +102,7 @@ def floor(
     state = {"t": 0.0, "cycles": 0, "waiting": set()}
 
     def publish_cycle() -> None:
-        state["t"] += 0.005
+        state["t"] += CYCLE_S
         state["waiting"] = set(answers)
         for topic, msg in msgs.items():
             stamp = msg.clock if topic == Topics.CLOCK else getattr(msg, "header", None)
@@ -196,7 +187,7 @@ def main() -> int:
         for kind in ("events", "single"):
             row = floor(kind, sample)
             budget = row["floor_us_per_cycle"] + out["raw_us_per_cycle"]
-            row["max_rtf_with_raw"] = round(5000.0 / budget, 2)
+            row["max_rtf_with_raw"] = round(1e6 * CYCLE_S / budget, 2)
             out[kind] = row
         if args.variants:
             variants = {
