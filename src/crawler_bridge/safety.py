@@ -106,11 +106,6 @@ class CommandLimits:
             sea_torque_nm=robot.sea.saturation_torque_nm,
         )
 
-    def bounds(self, cls: type) -> tuple[np.ndarray, np.ndarray]:
-        """(velocity, effort) bounds per actuator of a command class, in its NAMES order."""
-        velocity, effort = _bounds(self, cls)
-        return np.array(velocity), np.array(effort)
-
     def clamp(
         self, command: ModuleCommand | SeaCommand
     ) -> tuple[ModuleCommand | SeaCommand, tuple[str, ...]]:
@@ -135,7 +130,8 @@ class CommandLimits:
 
 @functools.lru_cache(maxsize=16)
 def _bounds(limits: CommandLimits, cls: type) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """`CommandLimits.bounds` as tuples of floats, built once per limits and class."""
+    """(velocity, effort) bounds per actuator of a command class, in its NAMES order, built
+    once per limits and class."""
     if cls is ModuleCommand:
         drives, rolls = len(DRIVE_JOINTS), len(ROLL_JOINTS)
         return (
