@@ -62,6 +62,14 @@ def _installed(package):
     return True
 
 
+def _may_use(prefix):
+    """True if ``prefix`` (chrt -f N) runs a command for this user here."""
+    try:
+        return subprocess.run([*prefix.split(), "true"]).returncode == 0
+    except OSError:  # no chrt
+        return False
+
+
 def _nodes(context):
     from crawler_bringup.plan import RunOptions, plan_run
 
@@ -75,10 +83,10 @@ def _nodes(context):
     # scipy & co. stay loaded until exit: out of the collector's sight, so that the collections
     # at exit do not walk them (the launch exits ~0.4 s sooner after Ctrl-C)
     gc.freeze()
-    if s.prefix is not None and subprocess.run([*s.prefix.split(), "true"]).returncode != 0:
+    if s.prefix is not None and not _may_use(s.prefix):
         raise RuntimeError(
             f"crawler.launch.py: realtime_priority:={s.realtime_priority}: this user may not "
-            "use SCHED_FIFO (chrt failed; grant CAP_SYS_NICE or an rtprio limit)"
+            "use SCHED_FIFO (chrt failed or is missing; grant CAP_SYS_NICE or an rtprio limit)"
         )
     clock = {"use_sim_time": s.use_sim_time}
 
