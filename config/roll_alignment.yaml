@@ -12,3 +12,4 @@
     settle_time_s: 0.3
     imu_timeout_s: 0.1
     timeout_s: 30.0
+    snap_step_rad: 1.5707963267948966  # 90 deg (pi/2): the snap service (teleop's roll_snap_button) aligns to the nearest multiple

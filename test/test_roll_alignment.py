@@ -228,6 +228,7 @@ def test_re_engage_restarts():
         ({"pipe_axis": (1.0, 0.0)}, "3-vector"),
         ({"max_rate_radps": 0.0}, "max_rate_radps"),
         ({"timeout_s": -1.0}, "timeout_s"),
+        ({"snap_step_rad": 0.0}, "snap_step_rad"),
     ],
 )
 def test_bad_config_rejected(kwargs, match):
@@ -269,3 +270,45 @@ def test_from_params_defaults_and_refusals():
         RollAlignmentConfig.from_params({"pipe_axis": [1.0, 0.0]})
     with pytest.raises(ValueError, match=r"k_p: 30\.0 is above the maximum"):
         RollAlignmentConfig.from_params({"k_p": 30.0})
+
+
+@pytest.mark.parametrize(
+    ("axis", "roll_deg", "step_deg", "target_deg"),
+    [
+        (HORIZONTAL, -88.4, 90.0, -90.0),
+        (HORIZONTAL, -134.0, 90.0, -90.0),
+        (HORIZONTAL, -136.0, 90.0, 180.0),
+        (HORIZONTAL, 170.0, 90.0, 180.0),
+        (HORIZONTAL, -170.0, 90.0, 180.0),  # ±180° is one angle
+        (HORIZONTAL, 3.0, 90.0, 0.0),
+        (VERTICAL, 50.0, 90.0, 90.0),
+        (VERTICAL, 50.0, 30.0, 60.0),
+        (HORIZONTAL, 100.0, 180.0, 180.0),
+    ],
+)
+def test_snap_target_is_the_nearest_multiple_of_the_step(axis, roll_deg, step_deg, target_deg):
+    core = RollAlignment(replace(DEFAULT, snap_step_rad=math.radians(step_deg)))
+    plant = RollPlant(axis, math.radians(roll_deg))
+    target, roll, measured = core.snap_target(plant.imu())
+    assert math.degrees(roll) == pytest.approx(roll_deg)
+    assert abs(wrap_angle(target - math.radians(target_deg))) < 1e-9
+    assert measured == pytest.approx(axis)
+
+
+@pytest.mark.parametrize("axis", [VERTICAL, HORIZONTAL, (0.6, 0.0, 0.8)])
+def test_the_snap_aligns_about_the_pipe_the_robot_is_in(axis):
+    """About base_link x, even when pipe_axis names another pipe (a run's start pipe)."""
+    plant = RollPlant(axis, math.radians(-81.0), backwards=True)
+    config = about((0.0, 1.0, 0.0) if axis != (0.0, 1.0, 0.0) else HORIZONTAL)
+    core = RollAlignment(config)
+    target, roll, measured = core.snap_target(plant.imu())
+    assert target == pytest.approx(math.pi / 2)  # about -axis, -81° is +81°
+    assert math.degrees(roll) == pytest.approx(81.0)
+    core.engage(target, measured)
+    for _ in range(round(20.0 / DT)):
+        out = core.update(plant.imu(), plant.t)
+        plant.apply(out.rate_radps or 0.0)
+        if core.phase is not Phase.ALIGNING:
+            break
+    assert core.phase is Phase.DONE
+    assert abs(math.degrees(plant.roll) + 90.0) < 1.0  # about ``axis``: -90°

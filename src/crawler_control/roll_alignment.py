@@ -80,6 +80,13 @@ ROLL_ALIGNMENT_SPECS: tuple[ParamSpec, ...] = (
         read_only=True,
     ),
     ParamSpec("timeout_s", 30.0, "an alignment not done after this aborts, s", 0.1, 600.0),
+    ParamSpec(
+        "snap_step_rad",
+        math.pi / 2.0,
+        "the snap service aligns to the nearest multiple of this, rad",
+        0.01,
+        math.pi,
+    ),
 )
 
 
@@ -115,6 +122,7 @@ class RollAlignmentConfig:
     settle_time_s: float
     imu_timeout_s: float
     timeout_s: float
+    snap_step_rad: float
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any] | None = None) -> RollAlignmentConfig:
@@ -131,7 +139,13 @@ class RollAlignmentConfig:
     def __post_init__(self) -> None:
         if len(self.pipe_axis) != 3:
             raise ValueError(f"pipe_axis must be a 3-vector, got {self.pipe_axis}")
-        positive = ("max_rate_radps", "max_accel_radps2", "tolerance_rad", "imu_timeout_s")
+        positive = (
+            "max_rate_radps",
+            "max_accel_radps2",
+            "tolerance_rad",
+            "imu_timeout_s",
+            "snap_step_rad",
+        )
         for name in (*positive, "timeout_s"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0")
@@ -179,10 +193,10 @@ class RollAlignment:
         """Target − measured roll at the last IMU sample of this alignment (None before)."""
         return self._error
 
-    def engage(self, target_rad: float) -> None:
-        """Start aligning to ``target_rad`` (wrapped). ``timeout_s`` counts from the first IMU
-        sample after this (before it nothing is published). Raises ValueError if the target is
-        not finite.
+    def engage(self, target_rad: float, axis: np.ndarray | None = None) -> None:
+        """Start aligning to ``target_rad`` (wrapped) about ``axis`` (world, unit; None: the
+        configured or measured one). ``timeout_s`` counts from the first IMU sample after this
+        (before it nothing is published). Raises ValueError if the target is not finite.
         """
         if not math.isfinite(target_rad):
             raise ValueError(f"roll target must be finite, got {target_rad}")
@@ -194,14 +208,14 @@ class RollAlignment:
         self._last_stamp = None
         self._final_zero = False
         self._error = None
-        self._axis = None
+        self._axis = axis
 
     def clock_reset(self) -> None:
         """The clock went back (a restarted simulation): an alignment under way starts again
         toward its target (its timeout counted anew); otherwise only the last stamp is
         forgotten."""
         if self.phase is Phase.ALIGNING and self.target_rad is not None:
-            self.engage(self.target_rad)
+            self.engage(self.target_rad, self._axis)
         self._last_stamp = None
 
     def cancel(self) -> bool:
@@ -217,6 +231,15 @@ class RollAlignment:
         if self.phase is not Phase.ALIGNING:
             return None
         return self._abort(reason)
+
+    def snap_target(self, imu: ImuState) -> tuple[float, float, np.ndarray]:
+        """(the multiple of ``snap_step_rad`` nearest the roll, rad; that roll, rad; the axis,
+        world, unit) about base_link's x axis in ``imu``: the pipe the robot is in now, whatever
+        ``pipe_axis`` says (a run sets the start pipe's, and a bend leaves it behind)."""
+        axis = Rotation.from_quat(imu.orientation).apply([1.0, 0.0, 0.0])
+        roll = roll_about_axis(imu.orientation, axis)
+        step = self.config.snap_step_rad
+        return wrap_angle(step * round(roll / step)), roll, axis
 
     def measure(self, imu: ImuState) -> tuple[float, float, float]:
         """(roll about the pipe axis rad, its rate rad/s, sign of body x along the axis)."""

@@ -9,6 +9,10 @@ nothing, which hands the roll channel back to teleop. The phase goes out on the 
 ``aborted: <reason>``), so that the route follower knows when a roll is done. While the
 bridge's ``e_stop_state`` (the one e-stop latch, latched) says latched, a running alignment is
 aborted and new targets are refused (roll holds; publish the target again after the reset).
+The service ``roll_alignment/snap`` (std_srvs/Trigger, teleop's ``roll_snap_button``) starts an
+alignment to the multiple of ``snap_step_rad`` nearest the roll of the newest IMU sample about
+base_link's x axis then (the pipe the robot is in), so an operator's rough roll by stick ends
+exactly in a pipe's plane; refused while e-stopped or without a fresh IMU sample.
 The parameters are :data:`crawler_control.roll_alignment.ROLL_ALIGNMENT_SPECS`.
 """
 
@@ -18,6 +22,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 from std_msgs.msg import Float64, String
 from std_srvs.srv import Trigger
 
@@ -44,6 +49,7 @@ class RollAlignmentNode(ControllerNode):
         self._pub = self.publisher(Topics.ROLL_COMMAND)
         self._state_pub = self.publisher(Topics.ROLL_STATE)
         self.e_stop = False
+        self._imu: ImuState | None = None
         self.subscribe(
             {
                 Topics.IMU: self._on_imu,
@@ -52,6 +58,7 @@ class RollAlignmentNode(ControllerNode):
             }
         )
         self.create_service(Trigger, Services.ROLL_CANCEL, self._on_cancel)
+        self.create_service(Trigger, Services.ROLL_SNAP, self._on_snap)
         self._reported = Phase.IDLE
         self._state_pub.publish(String(data=Phase.IDLE.value))
         self.start_watchdog(self.config.imu_timeout_s / 2.0, self._emit)
@@ -96,18 +103,38 @@ class RollAlignmentNode(ControllerNode):
             )
             return
         try:
-            self.core.engage(float(msg.data))
+            self._engage(float(msg.data))
         except ValueError as exc:
             self.reject(Topics.ROLL_TARGET, str(exc))
-            return
-        self.get_logger().info(f"aligning roll to {math.degrees(self.core.target_rad):.1f}°")
+
+    def _engage(self, target_rad: float, why: str = "", axis: np.ndarray | None = None) -> None:
+        self.core.engage(target_rad, axis)
+        self.get_logger().info(f"aligning roll to {math.degrees(self.core.target_rad):.1f}°{why}")
         self._reported = Phase.ALIGNING
         self._state_pub.publish(String(data=Phase.ALIGNING.value))
 
     def _on_imu(self, msg: Any) -> None:
         imu = self.accept(Topics.IMU, lambda: ImuState.from_msg(msg))
         if imu is not None:
+            self._imu = imu
             self._emit(self.core.update(imu, self.now_s()))
+
+    def _on_snap(self, _request: Trigger.Request, response: Trigger.Response) -> Any:
+        imu, now = self._imu, self.now_s()
+        response.success = False
+        if self.e_stop:
+            response.message = "e-stop latched: no snap"
+        elif imu is None or now - imu.stamp_s > self.config.imu_timeout_s:
+            response.message = "no fresh imu sample: no snap"
+        else:
+            target, roll, axis = self.core.snap_target(imu)
+            why = f" (snap from {math.degrees(roll):.1f}°)"
+            self._engage(target, why, axis)
+            response.success = True
+            response.message = f"aligning roll to {math.degrees(target):.1f}°{why}"
+        if not response.success:
+            self.warn(f"{Services.ROLL_SNAP} refused: {response.message}")
+        return response
 
     def _on_cancel(self, _request: Trigger.Request, response: Trigger.Response) -> Any:
         response.success = self.core.cancel()

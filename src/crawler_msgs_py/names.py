@@ -80,6 +80,7 @@ class Services:
     E_STOP = "e_stop"  # latch the e-stop (anyone; the name may be empty)
     RESET_E_STOP = "reset_e_stop"  # the only way to clear a latched e-stop (the name is required)
     ROLL_CANCEL = "roll_alignment/cancel"  # std_srvs/Trigger
+    ROLL_SNAP = "roll_alignment/snap"  # std_srvs/Trigger
     ROUTE_START = "route_follower/start"  # std_srvs/Trigger: start (or resume) the route
     ROUTE_PAUSE = "route_follower/pause"  # std_srvs/Trigger: hold; start resumes
     ROUTE_CANCEL = "route_follower/cancel"  # std_srvs/Trigger: give the route up and hold
