@@ -13,3 +13,4 @@
     e_stop_button: 1             # circle latches the e-stop
     reset_e_stop_buttons: [8, 9] # share + options pressed together clear it
     branch_release_button: 0     # cross (deadman held): arm the SEAs' branch release (junction)
+    roll_snap_button: 3          # square (deadman held): finish the roll at the nearest 90° (roll_alignment)

@@ -12,3 +12,4 @@
     e_stop_button: 1             # B latches the e-stop
     reset_e_stop_buttons: [6, 7] # Back + Start pressed together clear it
     branch_release_button: 0     # A (deadman held): arm the SEAs' branch release (junction)
+    roll_snap_button: 2          # X (deadman held): finish the roll at the nearest 90° (roll_alignment)

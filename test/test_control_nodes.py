@@ -292,7 +292,10 @@ def test_good_runtime_parameter_applied(make, cls, name, value, field):
 #: Per node: the contract topics it publishes and subscribes (besides /rosout,
 #: /parameter_events and, with use_sim_time, /clock).
 WIRING = {
-    TeleopNode: ({Topics.BODY_COMMAND, Topics.E_STOP}, {Topics.JOY, Topics.E_STOP_STATE}),
+    TeleopNode: (
+        {Topics.BODY_COMMAND, Topics.E_STOP},
+        {Topics.JOY, Topics.E_STOP_STATE, Topics.ROLL_STATE},
+    ),
     ModuleSyncNode: (
         {Topics.MODULE_COMMANDS},
         {

@@ -8,37 +8,9 @@ import pytest
 from crawler_control.teleop import EStopRequest, JoySample, JoyTeleop
 from crawler_control.teleop_config import TeleopConfig
 from crawler_msgs_py.messages import BodyCommand
+from teleop_driver import BACK, CFG, DEADMAN, ESTOP, MINIMAL, START, TURBO, Driver, joy
 
 LATCH, WITHDRAW, RESET = EStopRequest.LATCH, EStopRequest.WITHDRAW, EStopRequest.RESET
-
-# Xbox-like layout: deadman LB=4, turbo RB=5, e-stop B=1, reset Back+Start=6+7, branch release A=0.
-CFG = TeleopConfig(
-    enable_button=4,
-    enable_turbo_button=5,
-    axis_linear_x=1,
-    scale_linear_x=0.05,
-    scale_linear_turbo_x=0.1,
-    axis_angular_roll=3,
-    scale_angular_roll=0.3,
-    scale_angular_turbo_roll=0.6,
-    e_stop_button=1,
-    reset_e_stop_buttons=(6, 7),
-    joy_timeout_s=0.5,
-    branch_release_button=0,
-    sea_controller_node="sea_torque_controller",
-)
-DEADMAN, TURBO, ESTOP, BACK, START, BRANCH = 4, 5, 1, 6, 7, 0
-#: Only the deadman (button 0) and the crawl axis (0) in use.
-MINIMAL = replace(
-    CFG,
-    enable_button=0,
-    enable_turbo_button=-1,
-    axis_linear_x=0,
-    axis_angular_roll=-1,
-    e_stop_button=-1,
-    reset_e_stop_buttons=(),
-    branch_release_button=-1,
-)
 
 
 def test_the_parameter_defaults_are_the_xbox_layout():
@@ -54,53 +26,14 @@ def test_the_parameter_defaults_are_the_xbox_layout():
         ({"e_stop_button": 6}, "must not contain"),
         ({"branch_release_button": 4}, "branch_release_button must not be the deadman"),
         ({"branch_release_button": 7}, "branch_release_button must not be"),
+        ({"roll_snap_button": 5}, "roll_snap_button must not be the deadman"),
+        ({"roll_snap_button": 0}, "roll_snap_button must not be .* the other"),
         ({"sea_controller_node": 3}, "expected str"),
     ],
 )
 def test_from_params_refuses_unknown_bad_and_inconsistent_values(values, match):
     with pytest.raises(ValueError, match=match):
         TeleopConfig.from_params(values)
-
-
-def joy(t, lin=0.0, roll=0.0, pressed=(), n_axes=6, n_buttons=11, stamp=None, value=1):
-    axes = [0.0] * n_axes
-    if n_axes > 1:
-        axes[1] = lin
-    if n_axes > 3:
-        axes[3] = roll
-    buttons = [0] * n_buttons
-    for b in pressed:
-        buttons[b] = value
-    return JoySample(t if stamp is None else stamp, tuple(axes), tuple(buttons))
-
-
-class Driver:
-    """Feeds samples at 20 Hz and records what would be published, asked of the bridge and of
-    sea_torque_controller's branch release."""
-
-    def __init__(self, cfg=CFG):
-        self.core = JoyTeleop(cfg)
-        self.t = 0.0
-        self.published = []
-        self.requests = []
-        self.releases = []
-
-    def record(self, out):
-        if out.command is not None:
-            self.published.append(out.command)
-        if out.request is not None:
-            self.requests.append(out.request)
-        if out.branch_release is not None:
-            self.releases.append(out.branch_release)
-        return out
-
-    def send(self, dt=0.05, **kw):
-        self.t += dt
-        return self.record(self.core.update(joy(self.t, **kw), self.t))
-
-    def bridge(self, latched):
-        """The bridge reports its latch on e_stop_state."""
-        return self.record(self.core.bridge_state(latched))
 
 
 @pytest.mark.parametrize(
@@ -365,113 +298,3 @@ def test_reset_buttons_all_unused_disables_button_reset():
     assert core.update(JoySample(0.1, (0.0, 0.0, 0.0, 0.0), (0, 0)), 0.1).request is None
     assert core.e_stop
     assert cfg.buttons_needed == 2
-
-
-# -- the branch release button ---------------------------------------------------------------
-
-
-def armed_driver():
-    """Driving (deadman held, at rest), then the branch button pressed and released."""
-    d = Driver()
-    d.send(pressed=(DEADMAN,))
-    out = d.send(pressed=(DEADMAN, BRANCH))
-    assert out.branch_release is True and out.command == BodyCommand()  # at rest, still driving
-    d.send(pressed=(DEADMAN,))
-    assert d.releases == [True] and d.core.branch_release
-    return d
-
-
-def test_the_branch_button_arms_on_its_press_while_the_deadman_is_held():
-    d = armed_driver()
-    outs = [d.send(lin=1.0, pressed=(DEADMAN, BRANCH)).branch_release for _ in range(5)]
-    assert outs == [True, None, None, None, None]  # a fresh press, then held or autorepeated
-    d.send(lin=1.0, pressed=(DEADMAN, TURBO))
-    d.send(lin=1.0, pressed=(DEADMAN, TURBO, BRANCH))  # pressed again: asked again
-    assert d.releases == [True, True, True]
-    assert d.published[-1] == BodyCommand(0.1, 0.0)  # driving is unchanged by the button
-
-
-def test_releasing_the_deadman_ends_it_once():
-    d = armed_driver()
-    out = d.send(lin=1.0)
-    assert out.command == BodyCommand() and out.branch_release is False
-    for _ in range(3):
-        assert d.send(lin=1.0).branch_release is None
-    assert d.releases == [True, False] and not d.core.branch_release
-
-
-@pytest.mark.parametrize("how", ["button", "bridge", "silence", "reconfigure"])
-def test_the_e_stop_silence_or_a_reconfiguration_ends_it(how):
-    d = armed_driver()
-    out = {
-        "button": lambda: d.send(pressed=(DEADMAN, ESTOP)),
-        "bridge": lambda: d.bridge(True),  # latched by someone else
-        "silence": lambda: d.record(d.core.tick(d.t + 0.6)),
-        "reconfigure": lambda: d.record(d.core.reconfigure(CFG)),
-    }[how]()
-    assert out.command == BodyCommand() and out.branch_release is False
-    assert d.releases == [True, False]
-
-
-@pytest.mark.parametrize(
-    "sequence",
-    [
-        [(BRANCH,), (BRANCH,)],  # no deadman
-        [(BRANCH,), (DEADMAN, BRANCH)],  # the deadman comes after: no fresh press with it
-        [(DEADMAN, ESTOP), (DEADMAN,), (DEADMAN, BRANCH)],  # e-stop latched
-    ],
-)
-def test_no_arm_without_driving(sequence):
-    d = Driver()
-    for pressed in sequence:
-        d.send(pressed=pressed)
-    assert d.releases == [] and not d.core.branch_release
-
-
-def test_no_arm_until_the_deadman_is_released_after_an_e_stop_clear():
-    d = Driver()
-    d.send(pressed=(DEADMAN, ESTOP))
-    d.bridge(True)
-    d.bridge(False)  # cleared, the deadman still held: no driving yet
-    d.send(pressed=(DEADMAN, BRANCH))
-    assert d.releases == []
-    d.send()
-    d.send(pressed=(DEADMAN,))
-    assert d.send(pressed=(DEADMAN, BRANCH)).branch_release is True
-
-
-def test_a_stop_without_teleops_release_ends_nothing():
-    d = Driver()
-    d.send(lin=1.0, pressed=(DEADMAN,))
-    assert d.send().command == BodyCommand()
-    d.send(pressed=(DEADMAN,))
-    d.send(pressed=(DEADMAN, ESTOP))
-    assert d.releases == []
-
-
-def test_a_refused_arm_is_not_ended_unless_a_newer_one_is_pending():
-    d = armed_driver()
-    d.core.release_answered(False)  # refused (e.g. a climbing pipe) or no service
-    assert not d.core.branch_release
-    assert d.send().branch_release is None  # nothing of teleop's to end
-    d.send(pressed=(DEADMAN,))
-    d.send(pressed=(DEADMAN, BRANCH))
-    d.send(pressed=(DEADMAN,))
-    d.send(pressed=(DEADMAN, BRANCH))  # two arms asked, neither answered yet
-    d.core.release_answered(False)  # the older one refused ...
-    assert d.core.branch_release  # ... the newer may still be accepted
-    d.core.release_answered(True)
-    assert d.send().branch_release is False
-    assert d.releases == [True, True, True, False]
-
-
-def test_a_clock_reset_forgets_it():
-    d = armed_driver()
-    d.core.clock_reset()  # sea_torque_controller ended it on the same reset
-    assert not d.core.branch_release
-    assert d.core.update(joy(0.05), 0.05).branch_release is None
-
-
-def test_the_branch_button_counts_in_the_buttons_needed():
-    assert replace(CFG, branch_release_button=12).buttons_needed == 13
-    assert replace(MINIMAL, branch_release_button=3).buttons_needed == 4

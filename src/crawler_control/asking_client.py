@@ -1,5 +1,6 @@
-"""The client side of sea_torque_controller's branch release (``<sea_controller_node>/
-branch_release``, std_srvs/SetBool), for the nodes that ask for it: route_follower and teleop."""
+"""Clients for services a node asks something of and goes on either way, whatever the answer:
+sea_torque_controller's branch release (route_follower, teleop) and roll_alignment's snap and
+cancel (teleop)."""
 
 from __future__ import annotations
 
@@ -11,26 +12,27 @@ from std_srvs.srv import SetBool
 from crawler_control.controller_node import ControllerNode
 
 
-class BranchReleaseClient:
-    """Arms or ends the branch release of ``sea_node`` (a name relative to ``node``'s
-    namespace) for ``node``; the asking node goes on either way."""
+class AskingClient:
+    """One service of type ``srv_type`` at ``srv_name`` (relative to ``node``'s namespace),
+    asked on behalf of ``node``; ``label`` names what it serves in the log."""
 
-    def __init__(self, node: ControllerNode, sea_node: str) -> None:
+    def __init__(self, node: ControllerNode, srv_type: Any, srv_name: str, label: str) -> None:
         self._node = node
-        self._client = node.create_client(SetBool, f"{sea_node}/branch_release")
+        self._label = label
+        self._client = node.create_client(srv_type, srv_name)
 
     @property
     def srv_name(self) -> str:
         return self._client.srv_name
 
-    def request(self, arm: bool, answered: Callable[[bool], None] | None = None) -> None:
-        """Arm (True) or end (False). ``answered(accepted)`` gets the answer to an arm (False
-        also when the service is missing). A missing service or a refused arm is a throttled
-        warning; a refused end is one the controller already ended (e-stop, incline): info."""
-        what = "arm" if arm else "end"
+    def call(self, request: Any, what: str, answered: Callable[[bool], None] | None = None) -> None:
+        """Send ``request`` (``what`` it does, for the log). With ``answered`` it asks for
+        something: ``answered(accepted)`` gets the answer (False also when the service is
+        missing) and a refusal is a throttled warning. Without, it ends something, and a
+        refusal (nothing left to end) is info. A missing service is a throttled warning."""
         if not self._client.service_is_ready():
-            self._node.warn(f"{self.srv_name} not available: cannot {what} the branch release")
-            if arm and answered is not None:
+            self._node.warn(f"{self.srv_name} not available: cannot {what} the {self._label}")
+            if answered is not None:
                 answered(False)
             return
 
@@ -38,11 +40,26 @@ class BranchReleaseClient:
             result = future.result()
             accepted = result is not None and result.success
             message = "no answer" if result is None else result.message
-            if arm and answered is not None:
+            if answered is not None:
                 answered(accepted)
-            if arm and not accepted:
-                self._node.warn(f"branch release (arm) refused: {message}")
-            else:
-                self._node.get_logger().info(f"branch release ({what}): {message}")
+                if not accepted:
+                    self._node.warn(f"{self._label} ({what}) refused: {message}")
+                    return
+            self._node.get_logger().info(f"{self._label} ({what}): {message}")
 
-        self._client.call_async(SetBool.Request(data=arm)).add_done_callback(done)
+        self._client.call_async(request).add_done_callback(done)
+
+
+class BranchReleaseClient(AskingClient):
+    """Arms or ends the branch release of ``sea_node`` (``<sea_node>/branch_release``,
+    std_srvs/SetBool)."""
+
+    def __init__(self, node: ControllerNode, sea_node: str) -> None:
+        super().__init__(node, SetBool, f"{sea_node}/branch_release", "branch release")
+
+    def request(self, arm: bool, answered: Callable[[bool], None] | None = None) -> None:
+        """Arm (True; ``answered(accepted)``, if given, gets the answer) or end (False)."""
+        if not arm:
+            self.call(SetBool.Request(data=False), "end")
+        else:
+            self.call(SetBool.Request(data=True), "arm", answered or (lambda _accepted: None))

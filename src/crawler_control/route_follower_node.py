@@ -29,10 +29,10 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
+from crawler_control.asking_client import BranchReleaseClient
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
 from crawler_control.odometry import pipe_direction
-from crawler_control.release_client import BranchReleaseClient
 from crawler_control.route_config import ROUTE_FOLLOWER_SPECS, RouteFollowerConfig
 from crawler_control.route_follower import RouteFollower
 from crawler_control.route_io import ACTIVE, RollRequest, RouteCommand, RouteMeasurement, State

@@ -33,7 +33,15 @@ returns what to publish. Rules:
   branch's plane. The end of driving — the deadman released, the e-stop, joystick silence, a
   reconfiguration — ends it (``False``), as the route follower ends it at any hold; only a
   release teleop asked for and that was not refused (:meth:`JoyTeleop.release_answered`) is
-  ended, so teleop never ends another node's.
+  ended, so teleop never ends another node's;
+* roll snap (``roll_snap_button``): its press while driving is allowed asks roll_alignment to
+  finish the roll in closed loop at the nearest multiple of its ``snap_step_rad`` (90°)
+  (:attr:`TeleopOutput.roll_snap` ``True``: its ``snap`` service), so an operator's rough roll
+  by stick ends exactly in the plane of a bend or a branch. While it aligns, roll_alignment's
+  rate replaces the roll stick. It ends when roll_alignment reports the alignment over
+  (:meth:`JoyTeleop.roll_state`); the end of driving cancels it (``False``: its ``cancel``
+  service), so the roll holds with the rest of the robot; like the branch release, only a snap
+  teleop asked for and that was not refused (:meth:`JoyTeleop.snap_answered`) is cancelled.
 
 Index ``-1`` means "unused" for every axis and button except the deadman, which is mandatory.
 The mapping and its parameter table (:data:`TELEOP_SPECS`, the only defaults) are
@@ -43,7 +51,7 @@ The mapping and its parameter table (:data:`TELEOP_SPECS`, the only defaults) ar
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
 
 from crawler_control.teleop_config import UNUSED, TeleopConfig
@@ -78,7 +86,8 @@ class TeleopOutput:
     e_stop: the e-stop as teleop sees it (the bridge's latch, or its own request pending);
     rejected: why the input sample was rejected, or None;
     request: what to ask of the bridge's latch now, or None;
-    branch_release: arm (True) or end (False) the SEAs' branch release now, or None.
+    branch_release: arm (True) or end (False) the SEAs' branch release now, or None;
+    roll_snap: ask for (True) or cancel (False) roll_alignment's snap now, or None.
     """
 
     command: BodyCommand | None
@@ -86,6 +95,32 @@ class TeleopOutput:
     rejected: str | None = None
     request: EStopRequest | None = None
     branch_release: bool | None = None
+    roll_snap: bool | None = None
+
+
+@dataclass
+class _Asked:
+    """Something teleop asked another node for at a button press (the branch release, a roll
+    snap) that the end of driving ends: only if teleop asked for it and was not refused."""
+
+    standing: bool = False  # asked for; not refused, not ended
+    pending: int = 0  # requests not answered yet
+
+    def ask(self) -> bool:
+        self.standing, self.pending = True, self.pending + 1
+        return True
+
+    def answered(self, accepted: bool) -> None:
+        """Refused: nothing to end — unless a newer request is still unanswered."""
+        self.pending = max(0, self.pending - 1)
+        if not accepted and self.pending == 0:
+            self.standing = False
+
+    def end(self) -> bool | None:
+        """False (end it) if it stands, else None; it no longer stands."""
+        ended = False if self.standing else None
+        self.standing = False
+        return ended
 
 
 @dataclass
@@ -103,8 +138,9 @@ class _State:
     timed_out: bool = False
     rejected_count: int = 0
     branch_pressed: bool = False
-    release_armed: bool = False  # teleop asked for the branch release; not refused, not ended
-    arms_pending: int = 0  # arm requests not answered yet
+    snap_pressed: bool = False
+    release: _Asked = field(default_factory=_Asked)
+    snap: _Asked = field(default_factory=_Asked)
 
 
 class JoyTeleop:
@@ -117,10 +153,11 @@ class JoyTeleop:
     def clock_reset(self) -> None:
         """The clock went back (a restarted simulation): forget the old clock's stamps, so the
         new clock's Joy messages are accepted; the e-stop state stays. The branch release is
-        forgotten (sea_torque_controller ends it at a clock reset)."""
+        forgotten (sea_torque_controller ends it at a clock reset); a roll snap stands until
+        roll_alignment reports it over."""
         self._s.last_stamp_s = -math.inf
         self._s.last_accept_s = None
-        self._s.release_armed = False
+        self._s.release.standing = False
 
     # -- inspection -------------------------------------------------------------------------
     @property
@@ -142,7 +179,12 @@ class JoyTeleop:
     @property
     def branch_release(self) -> bool:
         """True while teleop's branch release stands (asked for, not refused, not ended)."""
-        return self._s.release_armed
+        return self._s.release.standing
+
+    @property
+    def roll_snap(self) -> bool:
+        """True while teleop's roll snap stands (asked for, not refused, not over)."""
+        return self._s.snap.standing
 
     @property
     def timed_out(self) -> bool:
@@ -162,23 +204,31 @@ class JoyTeleop:
     # -- configuration ----------------------------------------------------------------------
     def reconfigure(self, config: TeleopConfig) -> TeleopOutput:
         """Swap the mapping; stops any motion (one zero command if moving) and ends teleop's
-        branch release."""
+        branch release and roll snap."""
         self.config = config
         return self.stop()
 
     def stop(self) -> TeleopOutput:
-        """Stop driving: one zero command if moving, and the end of teleop's branch release;
-        else nothing."""
+        """Stop driving: one zero command if moving, and the end of teleop's branch release and
+        roll snap; else nothing."""
         return self._stopped()
 
     def release_answered(self, accepted: bool) -> None:
         """sea_torque_controller answered an arm request (False also when it could not be
         asked). Refused: there is nothing of teleop's to end — unless a newer arm request is
         still unanswered."""
-        s = self._s
-        s.arms_pending = max(0, s.arms_pending - 1)
-        if not accepted and s.arms_pending == 0:
-            s.release_armed = False
+        self._s.release.answered(accepted)
+
+    def snap_answered(self, accepted: bool) -> None:
+        """roll_alignment answered a snap request (False also when it could not be asked), as
+        :meth:`release_answered`."""
+        self._s.snap.answered(accepted)
+
+    def roll_state(self, phase: str) -> None:
+        """roll_alignment's phase (``roll_alignment/state``): anything but ``aligning`` means
+        an alignment is over, so teleop's snap no longer stands."""
+        if phase != "aligning" and self._s.snap.pending == 0:
+            self._s.snap.standing = False
 
     # -- steps ------------------------------------------------------------------------------
     def validate(self, joy: JoySample, now_s: float) -> str | None:
@@ -237,7 +287,9 @@ class JoyTeleop:
         s.e_stop_pressed, s.combo_pressed = e_stop_pressed, combo_pressed
         branch_pressed = pressed(cfg.branch_release_button)
         branch_edge = branch_pressed and not s.branch_pressed
-        s.branch_pressed = branch_pressed
+        snap_pressed = pressed(cfg.roll_snap_button)
+        snap_edge = snap_pressed and not s.snap_pressed
+        s.branch_pressed, s.snap_pressed = branch_pressed, snap_pressed
         if combo_edge and self.e_stop and not e_stop_pressed:
             request = EStopRequest.RESET
 
@@ -254,14 +306,12 @@ class JoyTeleop:
             return 0.0 if i == UNUSED else min(max(float(joy.axes[i]), -1.0), 1.0)
 
         s.moving = True
-        release = None
-        if branch_edge:
-            s.release_armed, s.arms_pending, release = True, s.arms_pending + 1, True
         return TeleopOutput(
             BodyCommand(lin * axis(cfg.axis_linear_x), rot * axis(cfg.axis_angular_roll)),
             self.e_stop,
             request=request,
-            branch_release=release,
+            branch_release=s.release.ask() if branch_edge else None,
+            roll_snap=s.snap.ask() if snap_edge else None,
         )
 
     def tick(self, now_s: float) -> TeleopOutput:
@@ -314,9 +364,14 @@ class JoyTeleop:
 
     def _stopped(self, request: EStopRequest | None = None) -> TeleopOutput:
         """The end of driving: one zero command if moving, the end of teleop's branch release
-        if it stands, and ``request``."""
+        and roll snap if they stand, and ``request``."""
         s = self._s
         command = BodyCommand() if s.moving else None
-        release = False if s.release_armed else None
-        s.moving = s.release_armed = False
-        return TeleopOutput(command, self.e_stop, request=request, branch_release=release)
+        s.moving = False
+        return TeleopOutput(
+            command,
+            self.e_stop,
+            request=request,
+            branch_release=s.release.end(),
+            roll_snap=s.snap.end(),
+        )

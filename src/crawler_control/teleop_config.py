@@ -63,6 +63,15 @@ TELEOP_SPECS: tuple[ParamSpec, ...] = (
         _MAX_BUTTON,
     ),
     ParamSpec(
+        "roll_snap_button",
+        2,
+        "button index whose press, with the deadman held, has roll_alignment finish the roll at "
+        "the nearest multiple of its snap_step_rad (90°); the end of driving cancels it "
+        "(-1 = unused)",
+        -1,
+        _MAX_BUTTON,
+    ),
+    ParamSpec(
         "joy_timeout_s",
         0.5,
         "joystick silence that stops the robot, and the largest |clock - Joy stamp| accepted, s",
@@ -80,8 +89,8 @@ class TeleopConfig:
     :meth:`from_params` (the defaults are :data:`TELEOP_SPECS`').
 
     Raises ValueError on construction if an index is below -1, the deadman is unused, the
-    reset combination contains the e-stop button, the branch release button is one of the
-    other buttons, or ``joy_timeout_s`` is not positive.
+    reset combination contains the e-stop button, the branch release or roll snap button is one
+    of the other buttons, or ``joy_timeout_s`` is not positive.
     """
 
     enable_button: int
@@ -96,6 +105,7 @@ class TeleopConfig:
     reset_e_stop_buttons: tuple[int, ...]
     joy_timeout_s: float
     branch_release_button: int
+    roll_snap_button: int
     sea_controller_node: str
 
     @classmethod
@@ -116,6 +126,7 @@ class TeleopConfig:
             reset_e_stop_buttons=tuple(v["reset_e_stop_buttons"]),
             joy_timeout_s=v["joy_timeout_s"],
             branch_release_button=v["branch_release_button"],
+            roll_snap_button=v["roll_snap_button"],
             sea_controller_node=v["sea_controller_node"],
         )
 
@@ -128,20 +139,27 @@ class TeleopConfig:
             self.axis_angular_roll,
             self.e_stop_button,
             self.branch_release_button,
+            self.roll_snap_button,
             *self.reset_e_stop_buttons,
         )
         if any(i < UNUSED for i in indices):
             raise ValueError("indices must be >= -1 (-1 = unused)")
         if self.e_stop_button != UNUSED and self.e_stop_button in self.reset_e_stop_buttons:
             raise ValueError("reset_e_stop_buttons must not contain the e-stop button")
-        others = (self.enable_button, self.enable_turbo_button, self.e_stop_button)
-        if self.branch_release_button != UNUSED and self.branch_release_button in (
-            *others,
+        others = [
+            self.enable_button,
+            self.enable_turbo_button,
+            self.e_stop_button,
             *self.reset_e_stop_buttons,
-        ):
-            raise ValueError(
-                "branch_release_button must not be the deadman, turbo, e-stop or a reset button"
-            )
+        ]
+        for name in ("branch_release_button", "roll_snap_button"):
+            button = getattr(self, name)
+            if button != UNUSED and button in others:
+                raise ValueError(
+                    f"{name} must not be the deadman, turbo, e-stop, a reset button or the "
+                    "other of branch_release_button / roll_snap_button"
+                )
+            others.append(button)
         if not (self.joy_timeout_s > 0.0 and math.isfinite(self.joy_timeout_s)):
             raise ValueError(f"joy_timeout_s must be > 0, got {self.joy_timeout_s}")
         scales = (
@@ -166,5 +184,10 @@ class TeleopConfig:
     @property
     def buttons_needed(self) -> int:
         """Minimum length of Joy.buttons for this mapping."""
-        buttons = (self.enable_turbo_button, self.e_stop_button, self.branch_release_button)
+        buttons = (
+            self.enable_turbo_button,
+            self.e_stop_button,
+            self.branch_release_button,
+            self.roll_snap_button,
+        )
         return max(self.enable_button, *buttons, *self.reset_combo) + 1

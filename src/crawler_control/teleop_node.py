@@ -2,7 +2,9 @@
 bridge's latch (``e_stop`` topic, ``reset_e_stop`` service), whose ``e_stop_state`` it follows;
 the branch release button to sea_torque_controller's branch release
 (``<sea_controller_node>/branch_release``, std_srvs/SetBool: true at the press, false at the end
-of driving).
+of driving); the roll snap button to roll_alignment (``roll_alignment/snap`` at the press,
+``roll_alignment/cancel`` at the end of driving, std_srvs/Trigger), whose ``roll_alignment/state``
+it follows.
 
 Thin shell around :class:`crawler_control.teleop.JoyTeleop` (the rules are documented there).
 Teleop publishes nothing at start: a restarted teleop learns a latched e-stop from the bridge's
@@ -18,10 +20,11 @@ from typing import Any
 
 from diagnostic_msgs.srv import AddDiagnostics
 from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
 
+from crawler_control.asking_client import AskingClient, BranchReleaseClient
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
-from crawler_control.release_client import BranchReleaseClient
 from crawler_control.teleop import EStopRequest, JoySample, JoyTeleop, TeleopOutput
 from crawler_control.teleop_config import TELEOP_SPECS, TeleopConfig
 from crawler_model.params import ParamSpec
@@ -40,7 +43,15 @@ class TeleopNode(ControllerNode):
         self._e_stop_pub = self.publisher(Topics.E_STOP)
         self._reset = self.create_client(AddDiagnostics, Services.RESET_E_STOP)
         self._release = BranchReleaseClient(self, self.config.sea_controller_node)
-        self.subscribe({Topics.JOY: self._on_joy, Topics.E_STOP_STATE: self._on_e_stop_state})
+        self._snap = AskingClient(self, Trigger, Services.ROLL_SNAP, "roll snap")
+        self._roll_cancel = AskingClient(self, Trigger, Services.ROLL_CANCEL, "roll snap")
+        self.subscribe(
+            {
+                Topics.JOY: self._on_joy,
+                Topics.E_STOP_STATE: self._on_e_stop_state,
+                Topics.ROLL_STATE: lambda msg: self.core.roll_state(str(msg.data)),
+            }
+        )
         self._shown_e_stop = False
         self._timer = self.create_timer(self.config.joy_timeout_s / 5.0, self._on_tick)
 
@@ -66,6 +77,7 @@ class TeleopNode(ControllerNode):
             "e_stop": core.e_stop,
             "moving": core.moving,
             "branch_release": "asked" if core.branch_release else "off",
+            "roll_snap": "aligning" if core.roll_snap else "off",
             "joy_age_s": "never" if age is None else f"{age:.3f}",
             "rejected": core.rejected_count,
             "last_rejected": self.last_rejected,
@@ -130,6 +142,10 @@ class TeleopNode(ControllerNode):
         if out.branch_release is not None:
             arm = out.branch_release
             self._release.request(arm, self.core.release_answered if arm else None)
+        if out.roll_snap is True:
+            self._snap.call(Trigger.Request(), "ask for", self.core.snap_answered)
+        elif out.roll_snap is False:
+            self._roll_cancel.call(Trigger.Request(), "cancel")
         if out.e_stop != self._shown_e_stop:
             self._shown_e_stop = out.e_stop
             if out.e_stop:
