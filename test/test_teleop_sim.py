@@ -77,6 +77,9 @@ def test_joy_script_binds_roles_to_the_pad_and_plays_at_its_rate():
     (branch,) = script({"t_s": 0.0, "buttons": ["deadman", "branch"]}).bind(pad)
     assert branch.buttons[pad.branch_release_button] == branch.buttons[pad.enable_button] == 1
     assert sum(branch.buttons) == 2
+    (snap,) = script({"t_s": 0.0, "buttons": ["deadman", "snap"]}).bind(pad)
+    assert snap.buttons[pad.roll_snap_button] == snap.buttons[pad.enable_button] == 1
+    assert sum(snap.buttons) == 2
 
 
 # -- through the stack -----------------------------------------------------------------------

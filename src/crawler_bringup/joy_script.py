@@ -16,8 +16,8 @@ A script is a YAML (or JSON) file::
 
 Roles name the teleop mapping, so a script works with any pad profile: buttons ``deadman``
 (``enable_button``), ``turbo`` (``enable_turbo_button``), ``e_stop`` (``e_stop_button``),
-``reset`` (every button of ``reset_e_stop_buttons``), ``branch`` (``branch_release_button``);
-axes ``crawl`` (``axis_linear.x``) and
+``reset`` (every button of ``reset_e_stop_buttons``), ``branch`` (``branch_release_button``),
+``snap`` (``roll_snap_button``); axes ``crawl`` (``axis_linear.x``) and
 ``roll`` (``axis_angular.roll``). Before the first step and after the script's last step the
 state of the nearest step holds (the last step holds until the run ends).
 
@@ -42,7 +42,7 @@ from crawler_control.teleop_config import UNUSED, TeleopConfig
 from crawler_model.config import read_yaml
 from crawler_model.schemas import Finite, Flag, Section, parse
 
-BUTTON_ROLES = ("deadman", "turbo", "e_stop", "reset", "branch")
+BUTTON_ROLES = ("deadman", "turbo", "e_stop", "reset", "branch", "snap")
 AXIS_ROLES = ("crawl", "roll")
 _MAX_INDEX = 63
 
@@ -164,6 +164,7 @@ class JoyScript:
             "e_stop": (config.e_stop_button,),
             "reset": config.reset_combo,
             "branch": (config.branch_release_button,),
+            "snap": (config.roll_snap_button,),
         }
         axis_of = {"crawl": config.axis_linear_x, "roll": config.axis_angular_roll}
 
