@@ -18,7 +18,8 @@ import pytest
 from can_rig import HELD, MOVE, TORQUES, Rig, same_command
 from crawler_hw_bridge.backend import CanBackend
 from crawler_hw_bridge.bus import BusHealth
-from crawler_hw_bridge.codec import BoardState, Codec, ConfigKey, Decoded, Fault
+from crawler_hw_bridge.codec import Codec, Decoded
+from crawler_hw_bridge.enums import BoardState, ConfigKey, Fault
 from crawler_hw_bridge.errors import CanTimeoutError
 from crawler_hw_bridge.firmware import EmulatedBoard
 from crawler_hw_bridge.wiring import BOARDS, torque_constants

@@ -8,16 +8,9 @@ from pathlib import Path
 import pytest
 
 from crawler_hw_bridge.busload import bus_load, frame_bits, schedule
-from crawler_hw_bridge.codec import (
-    HOST,
-    BoardState,
-    Codec,
-    ConfigKey,
-    EStopAction,
-    Fault,
-    Request,
-)
+from crawler_hw_bridge.codec import HOST, Codec
 from crawler_hw_bridge.e2e import COUNTER_SIGNAL, CRC_SIGNAL, E2ELayout
+from crawler_hw_bridge.enums import BoardState, ConfigKey, EStopAction, Fault, Request
 from crawler_hw_bridge.errors import CanInitError
 from crawler_hw_bridge.wiring import BOARDS, WIRING, torque_constants
 from crawler_model.config import load_robot_file, node_parameters

@@ -13,7 +13,8 @@ import pytest
 
 from can_rig import HELD, MOVE, TORQUES, Rig, same_command
 from crawler_hw_bridge.bus import CAN_ERR_BUSOFF, BusHealth
-from crawler_hw_bridge.codec import BoardState, Codec, Decoded, Fault
+from crawler_hw_bridge.codec import Codec, Decoded
+from crawler_hw_bridge.enums import BoardState, Fault
 from crawler_hw_bridge.firmware import EmulatedBoard
 from crawler_hw_bridge.wiring import torque_constants
 from crawler_msgs_py.messages import Level

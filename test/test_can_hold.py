@@ -17,7 +17,7 @@ from crawler_bringup.closed_loop import HEADLINE_SEA_SCHEDULE
 from crawler_can_emulated.backend import EmulatedCanBackend
 from crawler_control.sea_control import scheduled_setpoints
 from crawler_hw_bridge.bus import CAN_ERR_BUSOFF, BusHealth
-from crawler_hw_bridge.codec import BoardState, Fault
+from crawler_hw_bridge.enums import BoardState, Fault
 from crawler_hw_bridge.wiring import WIRING
 from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand
 from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS, SEA_MOTORS

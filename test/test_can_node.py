@@ -12,8 +12,8 @@ import pytest
 
 from commands import executable
 from crawler_hw_bridge.canlog import replay
-from crawler_hw_bridge.codec import BoardState
 from crawler_hw_bridge.config import CAN_SPECS, CanConfig
+from crawler_hw_bridge.enums import BoardState
 from crawler_model.config import node_parameters
 
 ROOT = Path(__file__).parents[1]

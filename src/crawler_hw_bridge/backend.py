@@ -32,6 +32,10 @@ explicit disable releases. Safety rules:
 - :meth:`set_enabled` (False) is the release: zero setpoints and SetState(IDLE) to every board.
 - Commands outside the DBC ranges are clamped and reported; unknown ids, wrong DLCs and
   out-of-range payloads are counted and ignored; bus-off is recovered by re-opening with back-off.
+
+This module decides what is safe to send; `crawler_hw_bridge.host_supervision` follows the
+boards, `crawler_hw_bridge.host_tx` sends the frames and `crawler_hw_bridge.host_setup` makes
+the codec and the bus from the parameters.
 """
 
 from __future__ import annotations
@@ -45,21 +49,14 @@ from typing import Any
 import can
 
 from crawler_hw_bridge.bus import BusHealth, CanBus, bus_opener
-from crawler_hw_bridge.codec import (
-    HOST,
-    BoardState,
-    Codec,
-    ConfigKey,
-    Decoded,
-    EStopAction,
-    Fault,
-    Request,
-)
+from crawler_hw_bridge.codec import HOST, Codec
 from crawler_hw_bridge.config import CanConfig
-from crawler_hw_bridge.e2e import ACCEPTED
+from crawler_hw_bridge.enums import BoardState, EStopAction
 from crawler_hw_bridge.errors import CanInitError, CanTimeoutError
 from crawler_hw_bridge.host_rx import Feedback, SpringModel
+from crawler_hw_bridge.host_setup import default_spring_model, host_bus, load_codec
 from crawler_hw_bridge.host_status import (
+    PROTOCOL_WARN_HOLD_S,
     BoardLink,
     SafetyFlags,
     board_diagnostic,
@@ -67,25 +64,18 @@ from crawler_hw_bridge.host_status import (
     protocol_diagnostic,
     safety_diagnostic,
 )
+from crawler_hw_bridge.host_supervision import BoardSupervisor
+from crawler_hw_bridge.host_tx import HostTx
 from crawler_hw_bridge.schedule import check_schedule
-from crawler_hw_bridge.wiring import (
-    BOARDS,
-    command_signals,
-)
-from crawler_model.config import RobotSpec, load_robot_file, resolve_config
+from crawler_hw_bridge.wiring import BOARDS
+from crawler_model.config import RobotSpec, load_robot_file
 from crawler_msgs_py.backend import Backend, BackendSample
 from crawler_msgs_py.messages import Diagnostic, RobotCommand
-from crawler_msgs_py.names import MODULE_ACTUATORS, SEA_MOTORS
 
 _LOG = logging.getLogger("crawler_hw_bridge")
-#: How long a clamp or a rejected frame keeps the protocol diagnostic at WARN, s.
-PROTOCOL_WARN_HOLD_S = 1.0
 #: After start and after an e-stop release, boards still in ESTOP are sent RELEASE for this
 #: long, s. Outside it the host never releases an e-stop it did not latch itself.
 RELEASE_WINDOW_S = 1.0
-#: Shortest interval between two state/config requests to one board (until it answers), s.
-REQUEST_INTERVAL_S = 0.02
-_ENABLED = (BoardState.ENABLED, BoardState.HOLD)  # enabled: applying setpoints, or holding
 _HEALTHY = (BusHealth.ACTIVE, BusHealth.ERROR_PASSIVE)
 
 
@@ -127,11 +117,7 @@ class CanBackend(Backend):
         self.config = config if config is not None else CanConfig.from_params({})
         cfg = self.config
         if codec is None:
-            try:
-                path = resolve_config(cfg.dbc_file)
-            except FileNotFoundError as exc:
-                raise CanInitError(str(exc)) from exc
-            codec = Codec.from_file(path, dict(zip(BOARDS, cfg.node_ids, strict=True)))
+            codec = load_codec(cfg)
         self.codec = codec
         missing = sorted(set(BOARDS) - set(codec.boards))
         if missing:
@@ -140,33 +126,20 @@ class CanBackend(Backend):
             robot = load_robot_file().robot
         check_schedule(codec, robot.control_rates)
         if spring_model is None:
-            k_deg = robot.springs.stiffness_nm_per_deg
-            spring_model = (
-                [math.degrees(k_deg[0]), math.degrees(k_deg[-1])],
-                cfg.spring_preload_nm,
-                cfg.spring_reference_rad,
-            )
+            spring_model = default_spring_model(robot, cfg)
         self.feedback = Feedback(codec, robot, cfg.sea_zero_offset_rad, spring_model)
+        self._supervisor = BoardSupervisor(codec, self.feedback, cfg)
         self._clock = clock
-        self._log_clock = log_clock if log_clock is not None else clock
+        self._tx = HostTx(codec, cfg, clock, log_clock if log_clock is not None else clock)
         self._open_bus = open_bus or bus_opener(cfg.interface, cfg.channel, cfg.bitrate)
         self.bus: CanBus | None = None
         self.boards = {b: BoardLink(b, codec.node_ids[b]) for b in BOARDS}
-        self._commands = {b: command_signals(b) for b in BOARDS}
         self._command = RobotCommand.zero()
-        self._cmd_index = {n: i for i, n in enumerate(MODULE_ACTUATORS)}
-        self._sea_index = {n: i for i, n in enumerate(SEA_MOTORS)}
-        self._next_tx: dict[tuple[str, str], float] = {}
-        self._period = {(b, k): p for b, k, p in codec.cyclic(HOST)}
-        self._estop_period_s = codec.message(HOST, "EStop").cycle_time / 1000.0
-        self._next_estop_s = -math.inf
         self._release_until_s = -math.inf
         self.e_stop_latched = False
         self.enable_requested = cfg.auto_enable
         self.released = False  # explicitly disabled: zeros and IDLE instead of the hold
         self.armed = False
-        self._hb_counter = 0
-        self.clamps: dict[tuple[str, str], int] = {}
         self._last_protocol_event_s = -math.inf
         self._seen_rejected = 0
         self._started = False
@@ -183,22 +156,8 @@ class CanBackend(Backend):
 
     def start(self) -> None:
         """Open the bus (and the log file). Raises CanInitError if either fails."""
-        listeners = []
-        if self.config.log_file:
-            try:
-                listeners.append(can.Logger(self.config.log_file))
-            except (OSError, ValueError) as exc:
-                raise CanInitError(f"cannot log to {self.config.log_file!r}: {exc}") from exc
         cfg = self.config
-        self.bus = CanBus(
-            self._open_bus,
-            self._clock,
-            tx_timeout_s=cfg.tx_timeout_s,
-            error_threshold=cfg.bus_error_threshold,
-            backoff_initial_s=cfg.reopen_backoff_initial_s,
-            backoff_max_s=cfg.reopen_backoff_max_s,
-            listeners=listeners,
-        )
+        self.bus = host_bus(cfg, self._open_bus, self._clock)
         try:
             self.bus.open()
         except CanInitError as exc:
@@ -209,7 +168,7 @@ class CanBackend(Backend):
             ) from exc
         now = self._clock()
         self.started_s = now
-        self._next_tx = dict.fromkeys(self._period, now)
+        self._tx.start(self.bus, now)
         self._release_until_s = now + RELEASE_WINDOW_S
         self._started, self._stopped = True, False
         _LOG.info("CAN bus open (%s %s, %d bit/s)", cfg.interface, cfg.channel, cfg.bitrate)
@@ -221,7 +180,7 @@ class CanBackend(Backend):
         self._stopped = True
         self.e_stop_latched = True
         self.armed = False
-        self._send(HOST, "EStop", {"Active": EStopAction.STOP})
+        self._tx.send(HOST, "EStop", {"Active": EStopAction.STOP})
         self.bus.close()
         _LOG.info("CAN backend stopped (e-stop sent)")
 
@@ -241,6 +200,7 @@ class CanBackend(Backend):
             return
         self.bus.service()
         now = self._clock()
+        leave_expected = self.e_stop_latched or not self.armed or self._stopped
         for msg in self.bus.receive():
             decoded = self.codec.decode(
                 msg.arbitration_id,
@@ -248,8 +208,11 @@ class CanBackend(Backend):
                 is_extended_id=msg.is_extended_id,
                 is_remote_frame=msg.is_remote_frame,
             )
-            if decoded is not None and decoded.board != HOST:
-                self._on_frame(decoded, now)
+            link = None if decoded is None else self.boards.get(decoded.board)
+            if link is not None and not self._supervisor.on_frame(
+                link, decoded, now, leave_expected
+            ):
+                self._last_protocol_event_s = now  # failed the E2E check
         if self.codec.stats.rejected != self._seen_rejected:
             self._seen_rejected = self.codec.stats.rejected
             self._last_protocol_event_s = now
@@ -274,7 +237,7 @@ class CanBackend(Backend):
             _LOG.error("e-stop latched: e-stop frame sent to every board")
         else:
             _LOG.warning("e-stop released")
-        self._next_estop_s = -math.inf
+        self._tx.next_estop_s = -math.inf
         self._release_until_s = self._clock() + RELEASE_WINDOW_S
         if self._started and not self._stopped:
             self._transmit(self._clock())
@@ -319,6 +282,11 @@ class CanBackend(Backend):
             self.poll()
 
     @property
+    def clamps(self) -> dict[tuple[str, str], int]:
+        """Command values clamped to their DBC range: ``(message, signal)`` -> times."""
+        return self._tx.clamps
+
+    @property
     def stale_boards(self) -> list[str]:
         return [b.name for b in self.boards.values() if b.stale]
 
@@ -337,102 +305,12 @@ class CanBackend(Backend):
             and link.state is BoardState.ENABLED
         )
 
-    # --- receive ------------------------------------------------------------------------------
-
-    def _on_frame(self, decoded: Decoded, now: float) -> None:
-        link = self.boards.get(decoded.board)
-        if link is None:
-            return
-        if HOST in self.codec.message(decoded.board, decoded.kind).senders:
-            return  # another host's command frame: not ours to interpret
-        status = self.feedback.check(decoded, now)
-        if status is not None and status not in ACCEPTED:
-            self._last_protocol_event_s = now
-            if now - link.last_e2e_log_s >= PROTOCOL_WARN_HOLD_S:
-                link.last_e2e_log_s = now
-                _LOG.error("board %s: %s frame %s: ignored", link.name, decoded.kind, status)
-            return
-        link.last_rx_s = now
-        kind, values = decoded.kind, decoded.values
-        if kind == "Heartbeat":
-            self._on_state(link, BoardState(values["State"]), Fault(values["Fault"]), now)
-            link.rx_errors_reported = int(values["RxErrors"])
-        elif kind == "FaultReport":
-            link.fault_reports += 1
-            link.last_fault_report = (
-                f"{values['Code']} on {values['Source']} after {values['Age']:.3f} s"
-            )
-            _LOG.error("board %s fault: %s", link.name, link.last_fault_report)
-            self._on_state(link, BoardState.FAULT, Fault(values["Code"]), now)
-        elif kind == "ConfigAck":
-            key = ConfigKey(values["Key"])
-            if abs(float(values["Value"]) - self._config_value(key)) <= 0.0015:
-                link.config_acked.add(key)
-            else:
-                _LOG.error(
-                    "board %s applied %s = %s s, not %s s",
-                    link.name,
-                    key,
-                    values["Value"],
-                    self._config_value(key),
-                )
-        else:
-            self.feedback.store(decoded)
-
-    def _on_state(self, link: BoardLink, state: BoardState, fault: Fault, now: float) -> None:
-        old = link.state
-        link.state, link.fault = state, fault
-        if state is old:
-            return
-        _LOG.info("board %s: %s -> %s (%s)", link.name, old, state, fault)
-        if state is BoardState.BOOT:
-            link.config_acked.clear()
-        if state is BoardState.HOLD:
-            _LOG.error("board %s in HOLD: its command frames failed the E2E check", link.name)
-        if state is BoardState.FAULT:
-            self._lose(link, f"FAULT {fault}")
-        elif old in _ENABLED and state not in _ENABLED:
-            expected = self.e_stop_latched or not self.armed or self._stopped
-            if not expected:
-                self._lose(link, f"left {old}: {state}")
-
-    def _lose(self, link: BoardLink, reason: str) -> None:
-        if not link.lost:
-            link.lost, link.lost_reason = True, reason
-            _LOG.error("board %s lost (%s): sent the hold until re-enabled", link.name, reason)
-
-    def _config_value(self, key: ConfigKey) -> float:
-        if key is ConfigKey.HEARTBEAT_TIMEOUT:
-            return self.config.board_heartbeat_timeout_s
-        return self.config.board_setpoint_timeout_s
-
-    # --- supervise ----------------------------------------------------------------------------
+    # --- supervise and transmit --------------------------------------------------------------
 
     def _supervise(self, now: float) -> None:
+        healthy = self.bus.health in _HEALTHY
         for link in self.boards.values():
-            stale = now - link.last_rx_s > self.config.rx_timeout_s
-            if stale and not link.stale:
-                link.stale_events += 1
-                _LOG.error(
-                    "board %s stale: no frame for %.3f s (> %.3f s); sent the hold",
-                    link.name,
-                    now - link.last_rx_s,
-                    self.config.rx_timeout_s,
-                )
-                if link.state in _ENABLED and self.armed:
-                    self._lose(link, f"stale for more than {self.config.rx_timeout_s} s")
-                link.state = None  # unknown until its next heartbeat: never act on an old one
-            elif not stale and link.stale and link.stale_events:
-                _LOG.warning("board %s heard again", link.name)
-            link.stale = stale
-            invalid = self.feedback.e2e.reasons(link.name, now)
-            if invalid and not link.e2e_hold and not stale:
-                link.e2e_holds += 1
-                if self.bus.health in _HEALTHY:  # (a bus fault is logged as such)
-                    _LOG.error("board %s: frames invalid %s: sent the hold", link.name, invalid)
-            elif not invalid and link.e2e_hold and link.e2e_holds:
-                _LOG.warning("board %s: frames valid again", link.name)
-            link.e2e_hold, link.e2e_reasons = bool(invalid), invalid
+            self._supervisor.supervise(link, now, self.armed, healthy)
         if (
             self.enable_requested
             and not self.armed
@@ -442,91 +320,37 @@ class CanBackend(Backend):
             self.armed = True
             _LOG.warning("every board ready: enabling")
 
-    # --- transmit -----------------------------------------------------------------------------
-
-    def _send(self, board: str, kind: str, values: Mapping[str, Any]) -> None:
-        encoded = self.codec.encode(board, kind, values)
-        for clamp in encoded.clamps:
-            key = (clamp.message, clamp.signal)
-            if key not in self.clamps:
-                _LOG.warning(
-                    "clamped %s.%s: %s -> %s (DBC range)", *key, clamp.requested, clamp.applied
-                )
-            self.clamps[key] = self.clamps.get(key, 0) + 1
-            self._last_protocol_event_s = self._clock()
-        self.bus.send(encoded.arbitration_id, encoded.data, self._log_clock())
-
     def _transmit(self, now: float) -> None:
         if self.bus.health is BusHealth.BUS_OFF:
             return
         releasing = now < self._release_until_s and any(
             b.state is BoardState.ESTOP for b in self.boards.values()
         )
-        if (self.e_stop_latched or releasing) and now >= self._next_estop_s:
+        if self.e_stop_latched or releasing:
             action = EStopAction.STOP if self.e_stop_latched else EStopAction.RELEASE
-            self._send(HOST, "EStop", {"Active": action})
-            self._next_estop_s = now + self._estop_period_s
-        for key, due in self._next_tx.items():
-            if now + 1e-9 < due:
-                continue
-            period = self._period[key]
-            self._next_tx[key] = due + period if now - due < period else now + period
-            board, kind = key
-            if board == HOST:
-                self._hb_counter = (self._hb_counter + 1) % 256
-                self._send(HOST, "Heartbeat", {"Counter": self._hb_counter})
-            else:
-                self._send(board, kind, self._setpoints(board, kind))
+            self._tx.send_e_stop(action, now)
+        self._tx.send_cyclic(now, self._setpoint_command)
+        flags = self.safety_flags
         for link in self.boards.values():
-            self._request(link, now)
+            self._tx.request(link, now, flags)
 
-    def _setpoints(self, board: str, kind: str) -> dict[str, float]:
+    def _setpoint_command(self) -> RobotCommand:
         """The command while every board is active; else the hold, or zero once explicitly
         disabled."""
         if all(self.board_active(b) for b in self.boards):
-            command = self._command
-        elif self.released:
-            command = RobotCommand.zero()
-        else:
-            command = self._command.hold()
-        values = {}
-        for signal, joint, attr in self._commands[board][kind]:
-            if joint in self._sea_index:
-                values[signal] = float(command.sea.effort[self._sea_index[joint]])
-            else:
-                values[signal] = float(getattr(command.module, attr)[self._cmd_index[joint]])
-        return values
-
-    def _request(self, link: BoardLink, now: float) -> None:
-        """State requests and configuration, at most once per REQUEST_INTERVAL_S per board."""
-        if link.stale or link.state is None or now < link.next_request_s:
-            return
-        period = REQUEST_INTERVAL_S
-        missing = [k for k in ConfigKey if k not in link.config_acked]
-        if missing:
-            for key in missing:
-                self._send(link.name, "ConfigSet", {"Key": key, "Value": self._config_value(key)})
-            link.next_request_s = now + period
-            return
-        enabling = self.armed and not self.e_stop_latched and not link.lost
-        request = None
-        if self.released:  # the explicit release, repeated until enabled/FAULT boards leave
-            if link.release_pending or link.state in (*_ENABLED, BoardState.FAULT):
-                request = Request.IDLE
-                link.release_pending = False
-        elif enabling and link.state in (BoardState.READY, BoardState.FAULT):
-            request = Request.ENABLE  # FAULT (after a re-enable): clears the latch, from the hold
-        if request is not None:
-            self._send(link.name, "SetState", {"Request": request})
-            link.next_request_s = now + period
+            return self._command
+        if self.released:
+            return RobotCommand.zero()
+        return self._command.hold()
 
     def diagnostics(self) -> list[Diagnostic]:
         now = self._clock()
-        recent = now - self._last_protocol_event_s <= PROTOCOL_WARN_HOLD_S
+        last_event_s = max(self._last_protocol_event_s, self._tx.last_clamp_s)
+        recent = now - last_event_s <= PROTOCOL_WARN_HOLD_S
         e2e = self.feedback.e2e
         out = [
             bus_diagnostic(self.bus, self.config, now),
-            protocol_diagnostic(self.codec.stats, e2e.totals(), self.clamps, recent),
+            protocol_diagnostic(self.codec.stats, e2e.totals(), self._tx.clamps, recent),
             safety_diagnostic(self.boards.values(), self.safety_flags),
         ]
         out += [

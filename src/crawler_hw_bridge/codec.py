@@ -1,7 +1,8 @@
 """The CAN protocol as data: encode/decode the frames of ``config/omnicrawler.dbc`` with cantools.
 
 Pure (no bus, no clock). Every number of the protocol — ids, layouts, scaling, units, ranges,
-enumerations and cycle times — comes from the DBC; this module only applies it:
+enumerations and cycle times — comes from the DBC; this module only applies it (the choice
+names the code relies on, `crawler_hw_bridge.enums`, are checked against it on load):
 
 - 11-bit ids are ``node_id << 5 | cmd_id`` (ODrive CANSimple style). The DBC describes the
   default wiring; :class:`Codec` can re-base a board on another node id (``node_ids``), keeping
@@ -22,13 +23,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from enum import StrEnum
 from pathlib import Path
 
 import cantools
 from cantools.database.can import Message
 
 from crawler_hw_bridge.e2e import COUNTER_SIGNAL, CRC_SIGNAL, E2EConfig, E2ELayout, E2EReceiver
+from crawler_hw_bridge.enums import SIGNAL_ENUMS
 from crawler_hw_bridge.errors import CanInitError
 from crawler_model.config import resolve_config
 
@@ -36,67 +37,6 @@ DBC_FILE = "omnicrawler.dbc"
 HOST = "Host"
 CMD_BITS = 5
 MAX_NODE_ID = (1 << (11 - CMD_BITS)) - 1
-
-
-class BoardState(StrEnum):
-    """Board state machine (signal ``State`` of ``*_Heartbeat``)."""
-
-    BOOT = "BOOT"
-    READY = "READY"
-    ENABLED = "ENABLED"
-    FAULT = "FAULT"
-    ESTOP = "ESTOP"
-    HOLD = "HOLD"  # ENABLED, but its command frames stopped or failed the E2E check: holding
-
-
-class Fault(StrEnum):
-    """Fault codes (``Heartbeat.Fault``, ``FaultReport.Code``)."""
-
-    NONE = "NONE"
-    HEARTBEAT_TIMEOUT = "HEARTBEAT_TIMEOUT"
-    SETPOINT_TIMEOUT = "SETPOINT_TIMEOUT"
-    OVERCURRENT = "OVERCURRENT"
-    ENCODER = "ENCODER"
-    OVERTEMPERATURE = "OVERTEMPERATURE"
-    INTERNAL = "INTERNAL"
-
-
-#: Faults a board holds through (it lost the host; its actuators are fine): zero speed, last
-#: torques. Any other code leaves it unable to hold: it releases (docs/can_protocol.md).
-HOLDING_FAULTS = frozenset({Fault.HEARTBEAT_TIMEOUT, Fault.SETPOINT_TIMEOUT})
-
-
-class Request(StrEnum):
-    """``SetState.Request``: IDLE releases (actuators off, a latched FAULT cleared, a hold
-    dropped); ENABLE enables from READY or clears a latched FAULT, starting from the hold."""
-
-    IDLE = "IDLE"
-    ENABLE = "ENABLE"
-
-
-class EStopAction(StrEnum):
-    """``Host_EStop.Active``."""
-
-    RELEASE = "RELEASE"
-    STOP = "STOP"
-
-
-class ConfigKey(StrEnum):
-    """``ConfigSet.Key`` / ``ConfigAck.Key``: board parameters the host sets at start-up (s)."""
-
-    HEARTBEAT_TIMEOUT = "HEARTBEAT_TIMEOUT"
-    SETPOINT_TIMEOUT = "SETPOINT_TIMEOUT"
-
-
-#: Enumerated signals and the names the code relies on (checked against the DBC on load).
-_ENUMS: dict[str, type[StrEnum]] = {
-    "State": BoardState,
-    "Fault": Fault,
-    "Code": Fault,
-    "Request": Request,
-    "Active": EStopAction,
-    "Key": ConfigKey,
-}
 
 
 @dataclass(frozen=True)
@@ -238,7 +178,7 @@ class Codec:
             if sig.choices:
                 enums[sig.name] = {int(k): str(v) for k, v in sig.choices.items()}
                 enum_raw[sig.name] = {v: k for k, v in enums[sig.name].items()}
-                required = set(_ENUMS.get(sig.name, ()))
+                required = set(SIGNAL_ENUMS.get(sig.name, ()))
                 missing = sorted(required - set(enum_raw[sig.name]))
                 if missing:
                     raise CanInitError(f"{message.name}.{sig.name}: DBC lacks choices {missing}")

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+from crawler_hw_bridge.enums import ConfigKey
 from crawler_hw_bridge.wiring import BOARDS
 from crawler_model.params import ParamSpec, check_all, defaults
 
@@ -147,3 +148,9 @@ class CanConfig:
         if errors:
             raise ValueError("invalid CAN parameters: " + "; ".join(errors))
         return cls(**{k: tuple(v) if k in _LENGTHS else v for k, v in values.items()})
+
+    def board_timeout_s(self, key: ConfigKey) -> float:
+        """The value the host sets for the board parameter ``key`` (a watchdog timeout), s."""
+        if key is ConfigKey.HEARTBEAT_TIMEOUT:
+            return self.board_heartbeat_timeout_s
+        return self.board_setpoint_timeout_s

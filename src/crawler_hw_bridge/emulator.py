@@ -25,7 +25,8 @@ from itertools import count
 import can
 import numpy as np
 
-from crawler_hw_bridge.codec import CMD_BITS, HOST, Codec, Fault
+from crawler_hw_bridge.codec import CMD_BITS, HOST, Codec
+from crawler_hw_bridge.enums import Fault
 from crawler_hw_bridge.fault_bus import BusOff, InjectedFaultBus
 from crawler_hw_bridge.firmware import EmulatedBoard, Frame
 from crawler_hw_bridge.wiring import torque_constants as robot_torque_constants
@@ -159,7 +160,7 @@ class FirmwareEmulator:
 
     def fail_board(self, board: str, fault: Fault) -> None:
         """A fault of ``board`` itself (e.g. OVERCURRENT): it enters FAULT and reports it; it
-        releases its actuators unless ``fault`` is a watchdog code (`codec.HOLDING_FAULTS`)."""
+        releases its actuators unless ``fault`` is a watchdog code (`enums.HOLDING_FAULTS`)."""
         now = self._clock()
         self._send(board, [self.boards[board].fail(fault, now)], now)
 

@@ -32,18 +32,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from crawler_hw_bridge.codec import (
+from crawler_hw_bridge.codec import HOST, Codec, Decoded
+from crawler_hw_bridge.e2e import ACCEPTED
+from crawler_hw_bridge.enums import (
     HOLDING_FAULTS,
-    HOST,
     BoardState,
-    Codec,
     ConfigKey,
-    Decoded,
     EStopAction,
     Fault,
     Request,
 )
-from crawler_hw_bridge.e2e import ACCEPTED
 from crawler_hw_bridge.wiring import IMU_BOARD, IMU_SIGNALS, WIRING, command_signals
 from crawler_msgs_py.backend import BackendSample
 from crawler_msgs_py.names import ALL_JOINTS
@@ -121,7 +119,7 @@ class EmulatedBoard:
 
     def fail(self, fault: Fault, now_s: float) -> Frame:
         """A fault of the board itself (fault injection): FAULT with ``fault``, released unless
-        it is one of `codec.HOLDING_FAULTS`; returns the FaultReport."""
+        it is one of `enums.HOLDING_FAULTS`; returns the FaultReport."""
         return self._trip(fault, 0.0, now_s)
 
     def _hold(self, now_s: float, reason: str) -> None:

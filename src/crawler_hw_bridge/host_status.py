@@ -8,15 +8,18 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields
 
 from crawler_hw_bridge.bus import BusHealth, CanBus
-from crawler_hw_bridge.codec import HOLDING_FAULTS, BoardState, CodecStats, ConfigKey, Fault
+from crawler_hw_bridge.codec import CodecStats
 from crawler_hw_bridge.config import CanConfig
 from crawler_hw_bridge.e2e import E2EStats
+from crawler_hw_bridge.enums import HOLDING_FAULTS, BoardState, ConfigKey, Fault
 from crawler_msgs_py.messages import Diagnostic, Level
 
 DIAG_PREFIX = "omnicrawler/can: "
 _READY = (BoardState.READY, BoardState.ENABLED, BoardState.HOLD)
 #: How long a refuted bus-off report keeps the bus diagnostic at WARN, s.
 REFUTED_WARN_HOLD_S = 1.0
+#: How long a clamp or a rejected frame keeps the protocol diagnostic at WARN, s.
+PROTOCOL_WARN_HOLD_S = 1.0
 
 
 @dataclass
