@@ -795,7 +795,7 @@ def test_roll_alignment_engage_publish_cancel(make):
     h.publish(Topics.ROLL_TARGET, Float64(data=math.pi / 2))
     assert h.spin_until(lambda: spy.of("engage"))
     assert rates == []  # ... is published
-    assert [c.args for c in spy.of("engage")] == [(math.pi / 2,)]
+    assert [c.args for c in spy.of("engage")] == [(math.pi / 2, None)]  # about the configured axis
     sent = []
     for i in range(1, 5):
         h.set_time(1.0 + 0.01 * i)
