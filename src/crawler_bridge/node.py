@@ -1,10 +1,11 @@
 """The bridge node: exposes any :class:`~crawler_msgs_py.backend.Backend` on the contract topics.
 
 Thin by design: the decisions live in :mod:`crawler_bridge.logic` and :mod:`crawler_bridge.safety`,
-the publishers in :mod:`crawler_bridge.publishers`, the e-stop and enable interfaces in
+when to step (pace, lockstep, timers) in :mod:`crawler_bridge.schedule`, the publishers in
+:mod:`crawler_bridge.publishers`, the e-stop and enable interfaces in
 :mod:`crawler_bridge.safety_interfaces`, its own statuses in :mod:`crawler_bridge.diagnostics`,
-its parameters in :mod:`crawler_bridge.params`; this node
-converts messages and parameters, owns the backend's start/stop, and drives the step loop:
+its parameters in :mod:`crawler_bridge.params`; this node converts messages and parameters,
+owns the backend's start/stop, and runs each cycle of the step loop:
 
     write(gated command) → advance(1 / publish_rate_hz) → read() → publish
 
@@ -22,7 +23,7 @@ from __future__ import annotations
 
 import time
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
@@ -30,12 +31,13 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from crawler_bridge.diagnostics import BridgeDiagnostics
-from crawler_bridge.logic import CommandGate, Decision, Lockstep, Pacer
+from crawler_bridge.logic import CommandGate
 from crawler_bridge.params import BACKEND_SPEC, bridge_specs
 from crawler_bridge.publishers import BridgePublishers
 from crawler_bridge.registry import BackendFactory, load_plugin, registered_backends
 from crawler_bridge.safety import CommandLimits, measured_hold
 from crawler_bridge.safety_interfaces import SafetyInterfaces
+from crawler_bridge.schedule import LoopSchedule
 from crawler_control.params import declare
 from crawler_model.config import load_robot_file
 from crawler_model.params import ParamSpec
@@ -52,10 +54,6 @@ from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS
 
 _COMMAND_TYPES = {Topics.MODULE_COMMANDS: ModuleCommand, Topics.SEA_COMMANDS: SeaCommand}
-# At real_time_factor 0 one tick steps for up to this much wall time before the executor
-# serves other callbacks; paced ticks step one cycle, so that subscribers on the same executor
-# (rclpy takes one message per subscription per executor turn) see every state.
-_BURST_S = 0.01
 _DIAG_CHECK_S = 0.1  # how often levels are checked for a change (wall time) ...
 # ... and in backend time, so that a lockstep run sees the same transients on every run
 _DIAG_CHECK_BACKEND_S = 0.01
@@ -90,7 +88,7 @@ class BridgeNode(Node):
         self._detach: Callable[[], None] | None = None
         self._stopped = False
         self.backend: Backend | None = None
-        self._step_timer = self._fallback_timer = None
+        self._schedule: LoopSchedule | None = None
         try:
             self._build(backend, tuple(backend_specs), paused)
         except BaseException:  # incl. SIGINT while starting: the actuators still get safe
@@ -111,8 +109,17 @@ class BridgeNode(Node):
         self.params: dict[str, Any] = declare(self, bridge_specs(robot) + specs, self._on_params)
         self.backend = backend if isinstance(backend, Backend) else backend(self.params)
         self._dt_s = 1.0 / self.params["publish_rate_hz"]
-        self._pacer = Pacer(self.params["real_time_factor"])
-        self._lockstep = self._make_lockstep(self.params)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._schedule = LoopSchedule(
+            self,
+            self.params,
+            self._dt_s,
+            self._steady,
+            self.backend.now_s,
+            self._runnable,
+            self._cycle,
+            self._check_diagnostics,
+        )
         self.cycles = 0
         self._end_time_s: float | None = None
         self._paused = paused
@@ -121,7 +128,6 @@ class BridgeNode(Node):
         self.ended_wall_s: float | None = None
 
         self._outputs = BridgePublishers(self)
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         for stream, cls in _COMMAND_TYPES.items():
             spec = TOPICS[stream]
             self.create_subscription(
@@ -150,69 +156,18 @@ class BridgeNode(Node):
         self._outputs.create(sample, self.backend.simulated)
         if not paused:
             self._publish_sample(sample)
-        self._step_timer = self._fallback_timer = None
-        self._make_timers()
+        self._schedule.make_timers()
         self.create_timer(_DIAG_CHECK_S, self._check_diagnostics, clock=self._steady)
         self.create_timer(_WAIT_REPUBLISH_S, self._republish_while_waiting, clock=self._steady)
         self._check_diagnostics()
 
     # -- parameters ---------------------------------------------------------------------------
 
-    def _make_lockstep(self, params: Mapping[str, Any]) -> Lockstep | None:
-        if params["mode"] != "lockstep":
-            return None
-        return Lockstep(list(params["lockstep_topics"]), params["lockstep_timeout_s"])
-
-    def _make_timers(self) -> None:
-        """(Re)create the step timer (free-running pace) and, in lockstep, the fallback timer.
-
-        The step timer fires back to back at real_time_factor 0 (bursts of _BURST_S), else once
-        per cycle's wall time (an overdue timer fires at once, so the loop catches up); in
-        lockstep it runs only while no stream is awaited. The fallback timer checks the lockstep
-        timeout (and the pace when rtf > 0).
-        """
-        for timer in (self._step_timer, self._fallback_timer):
-            if timer is not None:
-                timer.destroy()
-        rtf = self.params["real_time_factor"]
-        step_s = 0.0 if rtf == 0.0 else min(max(self._dt_s / rtf, 0.0005), 0.01)
-        self._step_timer = self.create_timer(step_s, self._tick, clock=self._steady)
-        self._fallback_timer = None
-        if self._lockstep is not None:
-            fallback_s = min(max(self._lockstep.timeout_s / 10.0, 0.001), 0.05)
-            if rtf > 0.0:
-                fallback_s = min(fallback_s, step_s)
-            self._fallback_timer = self.create_timer(fallback_s, self._tick, clock=self._steady)
-        self._sync_step_timer()
-
-    def _sync_step_timer(self) -> None:
-        """Step timer on while stepping is possible (not while waiting for the controllers); in
-        lockstep only while no stream is awaited."""
-        free = not (self._paused or self._stopped or self._ended() or self._waiting()) and (
-            self._lockstep is None or not self._lockstep.awaited
-        )
-        if free == self._step_timer.is_canceled():
-            if free:
-                self._step_timer.reset()
-            else:
-                self._step_timer.cancel()
-
     def _on_params(self, changes: dict[str, Any]) -> None:
         self.params.update(changes)
         if "command_timeout_s" in changes:
             self._gate.timeout_s = changes["command_timeout_s"]
-        if "real_time_factor" in changes:
-            self._pacer = Pacer(changes["real_time_factor"])
-        if {"mode", "lockstep_topics", "lockstep_timeout_s"} & changes.keys():
-            old = self._lockstep
-            self._lockstep = self._make_lockstep(self.params)
-            if self._lockstep is not None and old is not None:
-                self._lockstep.stalls = old.stalls
-            if self._lockstep is not None:
-                self._lockstep.published(self.backend.now_s(), time.monotonic())
-            self._pacer.reset()
-        if {"mode", "real_time_factor", "lockstep_topics", "lockstep_timeout_s"} & changes.keys():
-            self._make_timers()
+        self._schedule.update(changes)
 
     # -- inputs -------------------------------------------------------------------------------
 
@@ -227,8 +182,8 @@ class BridgeNode(Node):
         waiting = self._waiting()
         clipped = self._gate.accept(command, self.backend.now_s())
         if waiting and not self._waiting():  # armed: backend time starts
-            self._pacer.reset()
-            self._sync_step_timer()
+            self._schedule.pacer.reset()
+            self._schedule.sync()
         if clipped:
             self.get_logger().warning(
                 f"{stream} clamped to the robot's limits: {', '.join(clipped)}",
@@ -236,10 +191,9 @@ class BridgeNode(Node):
             )
         if self._gate.has_events:
             self._changed()
-        if self._lockstep is not None and self._lockstep.answer(
-            stream, stamp_to_s(msg.header.stamp)
-        ):
-            self._tick()
+        lockstep = self._schedule.lockstep
+        if lockstep is not None and lockstep.answer(stream, stamp_to_s(msg.header.stamp)):
+            self._schedule.tick()
 
     def _changed(self) -> None:
         self._log_events()
@@ -275,15 +229,16 @@ class BridgeNode(Node):
         """Resuming publishes the current state again, for the controllers to answer."""
         resumed = self._paused and not value
         self._paused = bool(value)
-        self._pacer.reset()
+        self._schedule.pacer.reset()
         if resumed and not self._stopped:
             self._publish_sample(self.backend.read())
-        self._sync_step_timer()
+        self._schedule.sync()
 
     @property
     def lockstep_stalls(self) -> int:
         """How often the lockstep fallback stepped without all answers (0 when free-running)."""
-        return 0 if self._lockstep is None else self._lockstep.stalls
+        lockstep = self._schedule.lockstep
+        return 0 if lockstep is None else lockstep.stalls
 
     @property
     def end_time_s(self) -> float | None:
@@ -293,18 +248,15 @@ class BridgeNode(Node):
     @end_time_s.setter
     def end_time_s(self, value: float | None) -> None:
         self._end_time_s = value
-        self._sync_step_timer()
+        self._schedule.sync()
 
     def _ended(self) -> bool:
         end = self._end_time_s
         return end is not None and self.backend.now_s() >= end - 1e-9
 
-    def _tick(self) -> None:
-        try:
-            self._step_burst()
-        finally:
-            if self._step_timer is not None:
-                self._sync_step_timer()
+    def _runnable(self) -> bool:
+        """Stepping is possible: not paused, stopped, ended or waiting for the controllers."""
+        return not (self._paused or self._stopped or self._ended() or self._waiting())
 
     def _waiting(self) -> bool:
         """A simulated backend's time stands still until the gate has first armed."""
@@ -318,32 +270,6 @@ class BridgeNode(Node):
         """The current state again, for controllers started after the bridge to answer."""
         if self._waiting() and not (self._paused or self._stopped):
             self._publish_sample(self.backend.read())
-
-    def _step_burst(self) -> None:
-        start = time.monotonic()
-        wall = start
-        while (
-            not (self._paused or self._stopped or self._ended() or self._waiting())
-            and self.context.ok()
-        ):
-            now = self.backend.now_s()
-            if not self._pacer.allowed(wall, now):
-                return
-            if self._lockstep is not None:
-                decision = self._lockstep.decide(wall)
-                if decision is Decision.WAIT:
-                    return
-                if decision is Decision.STALL:
-                    self.get_logger().warning(
-                        f"lockstep: no answer on {sorted(self._lockstep.absent)} within "
-                        f"{self._lockstep.timeout_s} s; stepping without them until they answer",
-                        throttle_duration_sec=5,
-                    )
-                    self._check_diagnostics()
-            self._cycle()
-            wall = time.monotonic()
-            if self._pacer.rtf > 0.0 or wall - start > _BURST_S:
-                return
 
     def _cycle(self) -> None:
         try:
@@ -374,8 +300,9 @@ class BridgeNode(Node):
     def _publish_sample(self, sample: BackendSample) -> None:
         clock_s = self.backend.now_s() if self.backend.simulated else None
         self._outputs.publish_sample(sample, clock_s)
-        if self._lockstep is not None:
-            self._lockstep.published(sample.state.stamp_s, time.monotonic())
+        lockstep = self._schedule.lockstep
+        if lockstep is not None:
+            lockstep.published(sample.state.stamp_s, time.monotonic())
 
     def _publish_description(self) -> None:
         describe = getattr(self.backend, "robot_description", None)
@@ -394,8 +321,8 @@ class BridgeNode(Node):
         own = self._health.statuses(
             f"omnicrawler/{self.get_name()}: ",
             self._gate,
-            self._lockstep,
-            self._pacer,
+            self._schedule.lockstep,
+            self._schedule.pacer,
             self.params,
             self.cycles,
             self.backend.now_s(),
@@ -424,8 +351,8 @@ class BridgeNode(Node):
         if self._stopped:
             return
         self._stopped = True
-        if self._step_timer is not None:
-            self._sync_step_timer()
+        if self._schedule is not None:
+            self._schedule.sync()
         try:
             if self.backend is not None:
                 self.backend.stop()

@@ -1,30 +1,17 @@
 """`SimBackend`: the OmniCrawler in a pipe world in pybullet, behind the contract's Backend.
 
-The robot moves only through forces, torques and contacts. Every physics step:
-
-1. joint states, chassis velocities and wall contacts (`contacts.wall_contacts`) are read from
-   pybullet;
-2. each module's crawler (`actuators.CrawlerTrack`: two velocity-looped gearmotors on one chain)
-   turns its sprocket commands into an axial track force, capped by μN of its wall contacts and
-   by the motors' torque–speed line, applied at the normal-force-weighted centre of the
-   contacts (the wall itself has no axial friction: the chassis have anisotropic friction
-   [1, 1, 0] in their frame, z along the module axis, so the circumferential friction that rolls
-   the modules remains);
-3. the roll actuators (`VelocityServo`), the springs J1/J4 (`TorsionSpring`) and the SEAs J2/J3
-   (`SeaActuator`: rotor ODE in series with k_s) give joint torques, sent with TORQUE_CONTROL;
-4. pybullet steps.
-
-Steps 2–3 are `actuation.Actuation`; the world is built by `world`, the joints' set-up resolved
-by `joints`, pictures rendered by `snapshot`. Nothing sets the robot's pose after `start` places
-it in the pipe at the scenario's start.
+It owns the simulation's lifecycle, clock, commands, measurements and diagnostics. The robot
+moves only through forces, torques and contacts, one `physics.step_physics` per physics step;
+the client comes from `client`, the world is built by `world`, the joints' set-up resolved by
+`joints`, the body read by `sensors`, points located in the pipes by `route`, pictures rendered
+by `snapshot`. Nothing sets the robot's pose after `start` places it in the pipe at the
+scenario's start.
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
-import os
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -32,17 +19,14 @@ from typing import Any
 
 import numpy as np
 import pybullet
-from scipy.spatial.transform import Rotation
 
 from crawler_model.config import RobotParams
-from crawler_model.pipes import PipeWorld, plan_world
+from crawler_model.pipes import PipeWorld
 from crawler_model.scenario import Scenario, load_scenario
 from crawler_msgs_py.backend import Backend, BackendSample
 from crawler_msgs_py.messages import (
     ContactTruth,
     Diagnostic,
-    GroundTruthPose,
-    ImuState,
     Level,
     RobotCommand,
     RobotState,
@@ -50,22 +34,19 @@ from crawler_msgs_py.messages import (
 )
 from crawler_msgs_py.names import MODULES
 from crawler_sim_bridge.actuation import Actuation
+from crawler_sim_bridge.client import connect
 from crawler_sim_bridge.contacts import wall_contacts
 from crawler_sim_bridge.errors import SimError
 from crawler_sim_bridge.joints import JointSetup, resolve_joints, sea_hold_effort_nm
 from crawler_sim_bridge.model import SimModel
+from crawler_sim_bridge.physics import step_physics
+from crawler_sim_bridge.route import axial_position_m, inside_pipe, pipe_axis_at
+from crawler_sim_bridge.sensors import BaseImu, chassis_axes, chassis_positions
 from crawler_sim_bridge.snapshot import render_snapshot
-from crawler_sim_bridge.stdio import stdout_to_stderr
+from crawler_sim_bridge.status import DIAG_PREFIX, physics_status, pipe_status
 from crawler_sim_bridge.urdf import urdf_text
-from crawler_sim_bridge.world import (
-    RobotBody,
-    build_pipe,
-    configure_physics,
-    load_robot,
-    start_pose,
-)
+from crawler_sim_bridge.world import RobotBody, build_world
 
-DIAG_PREFIX = "omnicrawler/sim_backend"
 #: How often the physics checks that the robot is still inside the pipe, s of sim time.
 PIPE_CHECK_S = 0.05
 
@@ -166,8 +147,7 @@ class SimBackend(Backend):
     def _reset_counters(self) -> None:
         self._steps = 0
         self._t_target = 0.0
-        self._last_read_t = 0.0
-        self._last_read_v = np.zeros(3)
+        self._imu = BaseImu(self.model.robot.gravity_mps2)
         self.left_pipe_s: float | None = None  # sim time the physics stopped at (robot left)
         self._inside_at_check: list[bool] | None = None  # `_inside` at the last pipe check
 
@@ -186,34 +166,19 @@ class SimBackend(Backend):
         """
         if self._started:
             raise SimError("SimBackend.start: already started")
-        if self._client_given is not None:
-            client = self._client_given
-            if not hasattr(client, "_client"):
-                raise SimError("client: expected a pybullet_utils.bullet_client.BulletClient")
-            client.resetSimulation()
-        else:
-            from pybullet_utils import bullet_client
-
-            if self._gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
-                # pybullet would print "cannot connect to X server" and exit the process.
-                raise SimError("gui=True needs a display, and DISPLAY is not set")
-            mode = pybullet.GUI if self._gui else pybullet.DIRECT
-            with stdout_to_stderr():  # pybullet prints "argv[0]=" on stdout when connecting
-                client = bullet_client.BulletClient(connection_mode=mode)
+        client = connect(self._client_given, self._gui)
         self._client = client
         self._cid = client._client
-        sim = self.model.sim
-        configure_physics(self._cid, self.model, self.dt)
-        self.world = plan_world(
-            self.scenario.paths, sim.pipe_facets, sim.pipe_wall_thickness_m, sim.bend_segment_deg
-        )
-        frame, position = start_pose(
-            self.scenario, self.diameter_m, self.model.robot.module_diameter_m
-        )
-        build_pipe(client, self.world, sim.pipe_friction)
         q0 = self.in_pipe_angles_rad()
-        self._body = load_robot(
-            self._cid, self.robot_description(), position, frame, q0, self.mu, sim
+        self.world, self._body = build_world(
+            client,
+            self.model,
+            self.scenario,
+            self.diameter_m,
+            self.dt,
+            self.robot_description(),
+            q0,
+            self.mu,
         )
         self.actuation = Actuation(self.model, self.joint_setup, q0.tolist(), self.physics_hz)
         self._pipe_check_steps = max(1, round(PIPE_CHECK_S * self.physics_hz))
@@ -282,36 +247,12 @@ class SimBackend(Backend):
         if self.left_pipe_s is not None:
             self._steps += 1
             return
-        pb, cid, body = pybullet, self._cid, self._body
+        body = self._body
         assert body is not None
-        rid = body.body_id
-        states = pb.getJointStates(rid, body.joint_ids, physicsClientId=cid)
-        q = [s[0] for s in states]
-        qd = [s[1] for s in states]
-        contacts = wall_contacts(cid, body)
-        normal, points, axes = contacts.normal_n, contacts.points_m, contacts.axes
-        self._normal = normal
-        self._points = points
-        force, torques = self.actuation.update(q, qd, contacts, self.mu)
-        for i, f in enumerate(force):
-            if f != 0.0 and normal[i] > 0.0:
-                ax = axes[i]
-                pb.applyExternalForce(
-                    rid,
-                    body.chassis_ids[i],
-                    (f * ax[0], f * ax[1], f * ax[2]),
-                    points[i],
-                    pb.WORLD_FRAME,
-                    physicsClientId=cid,
-                )
-        pb.setJointMotorControlArray(
-            rid,
-            body.joint_ids,
-            pb.TORQUE_CONTROL,
-            forces=torques,
-            physicsClientId=cid,
-        )
-        pb.stepSimulation(physicsClientId=cid)
+        contacts = wall_contacts(self._cid, body)
+        self._normal = contacts.normal_n
+        self._points = contacts.points_m
+        step_physics(self._cid, body, self.actuation, contacts, self.mu)
         self._steps += 1
         if self._steps % self._pipe_check_steps == 0:
             self._inside_at_check = self._inside()
@@ -324,23 +265,14 @@ class SimBackend(Backend):
         ground truth, at `now_s`. Raises SimError if not started."""
         self._require_started()
         assert self._body is not None
-        pb, cid, rid, t = pybullet, self._cid, self._body.body_id, self.now_s()
-        states = pb.getJointStates(rid, self._body.joint_ids, physicsClientId=cid)
+        cid, rid, t = self._cid, self._body.body_id, self.now_s()
+        states = pybullet.getJointStates(rid, self._body.joint_ids, physicsClientId=cid)
         position, velocity, effort = self.actuation.measure([s[0] for s in states])
         state = RobotState(t, position, velocity, effort)
-        pos, orn = pb.getBasePositionAndOrientation(rid, physicsClientId=cid)
-        lin, ang = pb.getBaseVelocity(rid, physicsClientId=cid)
-        rot = Rotation.from_quat(orn).as_matrix()
-        lin = np.asarray(lin)
-        span = t - self._last_read_t
-        accel = (lin - self._last_read_v) / span if span > 0 else np.zeros(3)
-        self._last_read_t, self._last_read_v = t, lin
-        specific = accel + np.array([0.0, 0.0, self.model.robot.gravity_mps2])
-        imu = ImuState(t, np.asarray(orn), rot.T @ np.asarray(ang), rot.T @ specific)
-        pose = GroundTruthPose(t, np.asarray(pos), np.asarray(orn))
+        imu, pose = self._imu.read(cid, rid, t)
         track = self.actuation.track
         contacts = ContactTruth(
-            self.axial_position_m(pos),
+            self.axial_position_m(pose.position),
             np.array(self._normal),
             np.array(track.force_n),
             np.array(track.slip_mps),
@@ -352,49 +284,31 @@ class SimBackend(Backend):
         the spring travel), pipe (robot outside the pipe)."""
         if not self._started:
             return [Diagnostic(f"{DIAG_PREFIX}: physics", Level.STALE, "not started")]
-        values = {
-            "scenario": self.scenario.name,
-            "sim_time_s": f"{self.now_s():.3f}",
-            "steps": str(self._steps),
-            "physics_hz": f"{self.physics_hz:g}",
-            "mu": f"{self.mu:g}",
-        }
-        out = [Diagnostic(f"{DIAG_PREFIX}: physics", Level.OK, "running", values)]
+        out = [
+            physics_status(self.scenario.name, self.now_s(), self._steps, self.physics_hz, self.mu)
+        ]
         assert self._body is not None
         states = pybullet.getJointStates(
             self._body.body_id, self._body.passive_ids[1:3], physicsClientId=self._cid
         )
         out += self.actuation.diagnostics(DIAG_PREFIX, [st[0] for st in states])
-        left = self.left_pipe_s
-        if left is not None:
-            message = f"robot left the pipe (all out at {left:.2f} s: physics stopped, frozen)"
-        else:
-            inside = self._inside_at_check  # every PIPE_CHECK_S of sim time
-            if inside is None:
-                inside = self._inside()
-            message = "inside the pipe" if all(inside) else "robot left the pipe"
-        values = {} if left is None else {"left_at_s": f"{left:.3f}"}
-        level = Level.OK if message == "inside the pipe" else Level.ERROR
-        out.append(Diagnostic(f"{DIAG_PREFIX}: pipe", level, message, values))
+        inside = self._inside_at_check  # every PIPE_CHECK_S of sim time
+        if self.left_pipe_s is None and inside is None:
+            inside = self._inside()
+        out.append(pipe_status(self.left_pipe_s, inside))
         return out
 
     # ----------------------------------------------------------------- geometry and truth
     def axial_position_m(self, position: Sequence[float]) -> float:
         """Displacement along the pipe route from the start (m, + forward) of a world point."""
         assert self.world is not None
-        path, s, _ = self.world.locate(position)
-        offset = 0.0
-        if path is not self.world.paths[0]:
-            offset = self.world.paths[0].project(path.frame_at(0.0)[0])[0]
-        return offset + s - self.scenario.start_s_m
+        return axial_position_m(self.world, self.scenario.start_s_m, position)
 
     def pipe_axis_at(self, position: Sequence[float]) -> tuple[np.ndarray, np.ndarray, float]:
         """Nearest pipe-axis point (m), unit axis direction (forward) and pipe radius (m)."""
         self._require_started()
         assert self.world is not None
-        path, s, _ = self.world.locate(position)
-        centre, tangent, _, radius = path.frame_at(s)
-        return centre, tangent, radius
+        return pipe_axis_at(self.world, position)
 
     @property
     def joint_torque_nm(self) -> np.ndarray:
@@ -411,19 +325,13 @@ class SimBackend(Backend):
         """Unit axis (forward) of each chassis in world, rows m1..m3."""
         self._require_started()
         assert self._body is not None
-        links = pybullet.getLinkStates(
-            self._body.body_id, self._body.chassis_ids, physicsClientId=self._cid
-        )
-        return np.array([Rotation.from_quat(ls[1]).as_matrix()[:, 2] for ls in links])
+        return chassis_axes(self._cid, self._body)
 
     def module_positions(self) -> np.ndarray:
         """World positions of the three chassis centres (m), rows m1..m3."""
         self._require_started()
         assert self._body is not None
-        links = pybullet.getLinkStates(
-            self._body.body_id, self._body.chassis_ids, physicsClientId=self._cid
-        )
-        return np.array([ls[0] for ls in links])
+        return chassis_positions(self._cid, self._body)
 
     def robot_in_pipe(self) -> bool:
         """True while every module centre lies inside a pipe of the world (within its radius)."""
@@ -432,11 +340,7 @@ class SimBackend(Backend):
     def _inside(self) -> list[bool]:
         """Per module: its centre lies inside a pipe of the world (within its radius)."""
         assert self.world is not None
-        inside = []
-        for point in self.module_positions():
-            path, s, dist = self.world.locate(point)
-            inside.append(dist <= path.frame_at(s)[3])
-        return inside
+        return inside_pipe(self.world, self.module_positions())
 
     # ----------------------------------------------------------------- pictures
     def snapshot(

@@ -8,7 +8,7 @@ Kinematic tree (root ``base_link`` = module 2's yoke, origin on its axis, x towa
         └─j3─ link2 ─j4─ m3_yoke ─m3_roll─ m3_chassis
 
 ``imu_link`` is where the IMU sits: the simulated IMU reads ``base_link``'s own pose and rates
-(`crawler_sim_bridge.backend.SimBackend.read`), so the joint has zero offset; the frame exists
+(`crawler_sim_bridge.sensors.BaseImu.read`), so the joint has zero offset; the frame exists
 so that ``imu`` messages (frame ``imu_link``) resolve on /tf.
 
 A module is a non-rolling yoke (carries the joints, the roll motor coupler) and the rolling chassis

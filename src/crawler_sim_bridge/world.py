@@ -1,5 +1,6 @@
 """The pybullet world of a simulation: physics settings, the pipe's wall bodies and the robot's
-body placed at the scenario's start (everything that creates or configures pybullet bodies)."""
+body placed at the scenario's start (everything that creates or configures pybullet bodies);
+`build_world` does it all."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import numpy as np
 import pybullet
 from scipy.spatial.transform import Rotation
 
-from crawler_model.pipes import PipeWorld, perpendicular, unit
+from crawler_model.pipes import PipeWorld, perpendicular, plan_world, unit
 from crawler_model.scenario import Scenario
 from crawler_msgs_py.names import PASSIVE_JOINTS, ROLL_JOINTS
 from crawler_sim_bridge.model import SimModel, SimSettings
@@ -198,3 +199,27 @@ def load_robot(
             physicsClientId=cid,
         )
     return body
+
+
+def build_world(
+    client: Any,
+    model: SimModel,
+    scenario: Scenario,
+    diameter_m: float,
+    dt_s: float,
+    urdf: str,
+    joint_angles_rad: np.ndarray,
+    mu: float,
+) -> tuple[PipeWorld, RobotBody]:
+    """On BulletClient ``client``: the physics settings (`configure_physics`), the pipe world of
+    ``scenario`` planned and built, and the robot (`load_robot`: ``urdf``, J1..J4 at
+    ``joint_angles_rad``, friction ``mu``) at its start (`start_pose`) in the pipe of diameter
+    ``diameter_m`` (m). Returns the world and the robot's body."""
+    cid, sim = client._client, model.sim
+    configure_physics(cid, model, dt_s)
+    world = plan_world(
+        scenario.paths, sim.pipe_facets, sim.pipe_wall_thickness_m, sim.bend_segment_deg
+    )
+    frame, position = start_pose(scenario, diameter_m, model.robot.module_diameter_m)
+    build_pipe(client, world, sim.pipe_friction)
+    return world, load_robot(cid, urdf, position, frame, joint_angles_rad, mu, sim)
