@@ -11,7 +11,7 @@ The pure controllers run in lockstep with SimBackend (`crawler_bringup.closed_lo
 * bend_90 after aligning the roll to the bend plane, t_junction in the horizontal pipe (240 Hz).
 
 Prints ONE JSON object. ``--quick`` skips the bandwidth bisections, bend and T-junction;
-``--plot PNG`` draws the headline SEA climb (`crawler_bringup.plots.plot_climb`).
+``--plot PNG`` draws the headline SEA climb (`crawler_bringup.climb_plot.plot_climb`).
 Takes ~100 s (``--quick`` ~15 s) on one core of this machine.
 """
 
@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from crawler_bringup.climb_plot import plot_climb
 from crawler_bringup.closed_loop import (
     HEADLINE_SEA_SCHEDULE,
     HEADLINE_SPRINGS,
@@ -42,8 +43,7 @@ from crawler_bringup.control_experiments import (
     step_response,
     traction_loss,
 )
-from crawler_bringup.plots import plot_climb
-from crawler_control.sea_control import scheduled_setpoints
+from crawler_control.sea_schedule import scheduled_setpoints
 from crawler_model.config import RobotParams, load_robot_file
 from crawler_model.scenario import load_scenario
 

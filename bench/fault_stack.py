@@ -38,7 +38,9 @@ from crawler_bringup.fault_campaign import (
 )
 from crawler_bringup.plan import RunOptions, plan_run
 from crawler_model.config import config_dir
-from crawler_msgs_py.messages import BodyCommand, ContactTruth, Diagnostic, stamp_to_s
+from crawler_msgs_py.diagnostics import Diagnostic
+from crawler_msgs_py.ground_truth import ContactTruth
+from crawler_msgs_py.messages import BodyCommand, stamp_to_s
 from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS
 

@@ -52,7 +52,8 @@ from crawler_bringup.fault_campaign import (
     status,
 )
 from crawler_bringup.plan import RunOptions, plan_run
-from crawler_msgs_py.messages import BodyCommand, Diagnostic, Level, ModuleCommand, SeaCommand
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.messages import BodyCommand, ModuleCommand, SeaCommand
 from crawler_msgs_py.names import Services, Topics
 from crawler_msgs_py.topics import TOPICS
 from crawler_sim_bridge.stdio import stdout_to_stderr

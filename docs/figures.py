@@ -3,8 +3,8 @@
     PYTHONPATH=src .venv/bin/python docs/figures.py
 
 Writes docs/img/freebody.png (geometry, notation and the free-body solution for Ø75 mm,
-vertical, μ = 0.7: `crawler_bringup.plots.plot_freebody`) and docs/img/stiffness_sweep.png
-(``omnicrawler stiffness --sweep``).
+vertical, μ = 0.7: `crawler_bringup.statics_plots.plot_freebody`) and
+docs/img/stiffness_sweep.png (``omnicrawler stiffness --sweep``).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from crawler_bringup import cli
-from crawler_bringup.plots import plot_freebody
+from crawler_bringup.statics_plots import plot_freebody
 from crawler_model import geometry, statics
 from crawler_model.config import RobotParams
 

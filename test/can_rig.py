@@ -10,14 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from crawler_msgs_py.backend import Backend, BackendSample
-from crawler_msgs_py.messages import (
-    Diagnostic,
-    ImuState,
-    ModuleCommand,
-    RobotCommand,
-    RobotState,
-    SeaCommand,
-)
+from crawler_msgs_py.diagnostics import Diagnostic
+from crawler_msgs_py.messages import ImuState, ModuleCommand, RobotCommand, RobotState, SeaCommand
 from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, SEA_MOTORS
 
 _INDEX = {name: i for i, name in enumerate(ALL_JOINTS)}

@@ -16,14 +16,9 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from crawler_msgs_py.backend import Backend, BackendSample
-from crawler_msgs_py.messages import (
-    ContactTruth,
-    Diagnostic,
-    GroundTruthPose,
-    ImuState,
-    RobotCommand,
-    RobotState,
-)
+from crawler_msgs_py.diagnostics import Diagnostic
+from crawler_msgs_py.ground_truth import ContactTruth, GroundTruthPose
+from crawler_msgs_py.messages import ImuState, RobotCommand, RobotState
 from crawler_msgs_py.names import Services, Topics
 from crawler_msgs_py.topics import TOPICS
 

@@ -13,7 +13,7 @@ from crawler_bridge.node import BridgeNode
 from crawler_control.module_sync_node import ModuleSyncNode
 from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
 from crawler_model.config import config_dir
-from crawler_msgs_py.messages import ContactTruth
+from crawler_msgs_py.ground_truth import ContactTruth
 from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS
 

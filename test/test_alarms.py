@@ -10,7 +10,7 @@ import pytest
 from crawler_bringup.monitor import ClimbMonitor
 from crawler_bringup.plan import RunOptions
 from crawler_bringup.run import execute
-from crawler_msgs_py.messages import ContactTruth
+from crawler_msgs_py.ground_truth import ContactTruth
 from crawler_sim_bridge.actuation import SLIP_WARN_M, SLIP_WINDOW_S, SlipWindow
 
 RATE = {"physics_hz": 240.0, "rate_hz": 240.0, "duration_s": 3.0}

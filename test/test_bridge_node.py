@@ -16,17 +16,9 @@ import pytest
 from rclpy.parameter import Parameter
 
 from crawler_bridge.node import BridgeNode
-from crawler_msgs_py.messages import (
-    ContactTruth,
-    Diagnostic,
-    GroundTruthPose,
-    ImuState,
-    Level,
-    ModuleCommand,
-    RobotCommand,
-    SeaCommand,
-    stamp_to_s,
-)
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.ground_truth import ContactTruth, GroundTruthPose
+from crawler_msgs_py.messages import ImuState, ModuleCommand, RobotCommand, SeaCommand, stamp_to_s
 from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS, Services, Topics
 from crawler_msgs_py.topics import TOPICS
 from fake_backend import BridgeRig, FakeBackend, spin_until

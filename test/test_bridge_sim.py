@@ -15,16 +15,9 @@ import pytest
 from rclpy.parameter import Parameter
 
 from crawler_bridge.node import BridgeNode
-from crawler_msgs_py.messages import (
-    ContactTruth,
-    Diagnostic,
-    GroundTruthPose,
-    ImuState,
-    Level,
-    ModuleCommand,
-    RobotState,
-    stamp_to_s,
-)
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.ground_truth import ContactTruth, GroundTruthPose
+from crawler_msgs_py.messages import ImuState, ModuleCommand, RobotState, stamp_to_s
 from crawler_msgs_py.names import DRIVE_JOINTS, MODULE_ACTUATORS, SEA_MOTORS, Topics
 from crawler_sim_bridge.backend import SimBackend
 from fake_backend import BridgeRig, spin_until

@@ -24,7 +24,8 @@ from crawler_hw_bridge.errors import CanTimeoutError
 from crawler_hw_bridge.firmware import EmulatedBoard
 from crawler_hw_bridge.wiring import BOARDS, torque_constants
 from crawler_model.config import load_robot_file
-from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaCommand
+from crawler_msgs_py.diagnostics import Level
+from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand
 from crawler_msgs_py.names import ALL_JOINTS
 
 J = {n: i for i, n in enumerate(ALL_JOINTS)}

@@ -17,7 +17,7 @@ from crawler_hw_bridge.codec import Codec, Decoded
 from crawler_hw_bridge.enums import BoardState, Fault
 from crawler_hw_bridge.firmware import EmulatedBoard
 from crawler_hw_bridge.wiring import torque_constants
-from crawler_msgs_py.messages import Level
+from crawler_msgs_py.diagnostics import Level
 from crawler_msgs_py.names import ALL_JOINTS
 
 J = {n: i for i, n in enumerate(ALL_JOINTS)}

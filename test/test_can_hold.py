@@ -15,7 +15,7 @@ import pytest
 
 from crawler_bringup.closed_loop import HEADLINE_SEA_SCHEDULE
 from crawler_can_emulated.backend import EmulatedCanBackend
-from crawler_control.sea_control import scheduled_setpoints
+from crawler_control.sea_schedule import scheduled_setpoints
 from crawler_hw_bridge.bus import CAN_ERR_BUSOFF, BusHealth
 from crawler_hw_bridge.enums import BoardState, Fault
 from crawler_hw_bridge.wiring import WIRING

@@ -12,7 +12,8 @@ from commands import executable
 from crawler_can_emulated.backend import EmulatedCanBackend
 from crawler_hw_bridge.enums import BoardState
 from crawler_hw_bridge.wiring import WIRING, torque_constants
-from crawler_msgs_py.messages import Level, ModuleCommand, RobotCommand, SeaCommand
+from crawler_msgs_py.diagnostics import Level
+from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, MODULE_ACTUATORS
 from crawler_sim_bridge.backend import SimBackend
 

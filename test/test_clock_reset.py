@@ -12,7 +12,8 @@ from crawler_control.module_sync_node import ModuleSyncNode
 from crawler_control.odometry_node import OdometryNode
 from crawler_control.roll_alignment import Phase, RollAlignment, RollAlignmentConfig
 from crawler_control.roll_alignment_node import RollAlignmentNode
-from crawler_control.sea_control import SeaConfig, SeaTorqueController
+from crawler_control.sea_config import SeaConfig
+from crawler_control.sea_control import SeaTorqueController
 from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
 from crawler_control.teleop import JoySample, JoyTeleop
 from crawler_control.teleop_config import TeleopConfig

@@ -15,6 +15,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from crawler_bringup.climb_plot import plot_climb
 from crawler_bringup.closed_loop import (
     HEADLINE_SEA_SCHEDULE,
     HEADLINE_SPRINGS,
@@ -29,8 +30,7 @@ from crawler_bringup.control_experiments import (
     step_response,
     traction_loss,
 )
-from crawler_bringup.plots import plot_climb
-from crawler_control.sea_control import scheduled_setpoints
+from crawler_control.sea_schedule import scheduled_setpoints
 from crawler_model.config import RobotParams
 from crawler_model.scenario import load_scenario
 

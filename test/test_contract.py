@@ -18,18 +18,15 @@ from crawler_msgs_py import (
     MalformedMessageError,
 )
 from crawler_msgs_py.backend import BACKENDS, Backend
+from crawler_msgs_py.diagnostics import Diagnostic, Level, diagnostic_array
+from crawler_msgs_py.ground_truth import ContactTruth, GroundTruthPose
 from crawler_msgs_py.messages import (
     BodyCommand,
-    ContactTruth,
-    Diagnostic,
-    GroundTruthPose,
     ImuState,
-    Level,
     ModuleCommand,
     RobotState,
     SeaCommand,
     SeaSetpoint,
-    diagnostic_array,
     roll_about_axis,
     s_to_stamp,
     stamp_to_s,

@@ -14,18 +14,15 @@ from std_msgs.msg import Bool, Float64, String
 
 from commands import interrupt
 from crawler_msgs_py import ALL_JOINTS, Topics, qos
+from crawler_msgs_py.diagnostics import Diagnostic, Level, diagnostic_array
+from crawler_msgs_py.ground_truth import ContactTruth, GroundTruthPose
 from crawler_msgs_py.messages import (
     BodyCommand,
-    ContactTruth,
-    Diagnostic,
-    GroundTruthPose,
     ImuState,
-    Level,
     ModuleCommand,
     RobotState,
     SeaCommand,
     SeaSetpoint,
-    diagnostic_array,
     s_to_stamp,
 )
 from crawler_msgs_py.odometry import OdometryState

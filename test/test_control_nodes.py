@@ -35,18 +35,18 @@ from crawler_control.module_sync_node import NODE_SPECS as MODULE_SYNC_NODE_SPEC
 from crawler_control.module_sync_node import ModuleSyncNode
 from crawler_control.roll_alignment import ROLL_ALIGNMENT_SPECS
 from crawler_control.roll_alignment_node import RollAlignmentNode
-from crawler_control.sea_control import scheduled_setpoints, sea_specs
+from crawler_control.sea_config import sea_specs
+from crawler_control.sea_schedule import scheduled_setpoints
 from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
 from crawler_control.teleop_config import TELEOP_SPECS
 from crawler_control.teleop_node import TeleopNode
 from crawler_model.config import RobotParams, config_dir, load_robot_file
 from crawler_model.params import defaults
 from crawler_msgs_py import qos
+from crawler_msgs_py.diagnostics import Diagnostic, Level
 from crawler_msgs_py.messages import (
     BodyCommand,
-    Diagnostic,
     ImuState,
-    Level,
     ModuleCommand,
     RobotState,
     SeaCommand,

@@ -29,7 +29,7 @@ from crawler_bringup.envelope import (
     record,
     summarise,
 )
-from crawler_bringup.plots import plot_envelope
+from crawler_bringup.envelope_plot import plot_envelope
 from crawler_model.design import Pipe
 from crawler_model.scenario import load_scenario
 

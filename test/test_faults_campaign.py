@@ -17,7 +17,7 @@ from crawler_bringup.fault_campaign import (
     markdown,
     status,
 )
-from crawler_msgs_py.messages import Diagnostic, Level
+from crawler_msgs_py.diagnostics import Diagnostic, Level
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 faults = pytest.importorskip("faults")

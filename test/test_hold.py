@@ -12,7 +12,7 @@ from crawler_bringup.joy_script import load_joy_script
 from crawler_bringup.plan import RunOptions, plan_run
 from crawler_bringup.run import execute
 from crawler_model.config import config_dir
-from crawler_msgs_py.messages import Level
+from crawler_msgs_py.diagnostics import Level
 from crawler_msgs_py.names import Services
 
 pytestmark = pytest.mark.ros

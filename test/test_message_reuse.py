@@ -13,9 +13,8 @@ from crawler_bridge.publishers import BridgePublishers
 from crawler_control.module_sync_node import ModuleSyncNode
 from crawler_msgs_py import ALL_JOINTS, MODULE_ACTUATORS
 from crawler_msgs_py.backend import BackendSample
+from crawler_msgs_py.ground_truth import ContactTruth, GroundTruthPose
 from crawler_msgs_py.messages import (
-    ContactTruth,
-    GroundTruthPose,
     ImuState,
     ModuleCommand,
     RobotState,

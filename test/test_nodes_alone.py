@@ -18,7 +18,7 @@ from crawler_control.roll_alignment_node import RollAlignmentNode
 from crawler_control.sea_torque_controller_node import SeaTorqueControllerNode
 from crawler_control.teleop_node import TeleopNode
 from crawler_msgs_py import qos
-from crawler_msgs_py.messages import Level
+from crawler_msgs_py.diagnostics import Level
 from crawler_msgs_py.names import Topics
 from node_stack import Stack
 

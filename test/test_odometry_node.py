@@ -9,7 +9,7 @@ from crawler_control.odometry import ODOMETRY_SPECS
 from crawler_control.odometry_node import OdometryNode
 from crawler_model.config import config_dir
 from crawler_model.params import defaults
-from crawler_msgs_py.messages import Level
+from crawler_msgs_py.diagnostics import Level
 from crawler_msgs_py.names import Topics
 from crawler_msgs_py.odometry import OdometryState
 from test_control_nodes import Harness, undocumented_parameters, yaml_parameters

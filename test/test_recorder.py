@@ -5,11 +5,12 @@ import math
 import numpy as np
 import pytest
 
+from crawler_bringup.climb_plot import plot_climb
 from crawler_bringup.monitor import ClimbMonitor
-from crawler_bringup.plots import plot_climb
 from crawler_bringup.recorder import Recorder
 from crawler_msgs_py.backend import BackendSample
-from crawler_msgs_py.messages import ContactTruth, ImuState, RobotState
+from crawler_msgs_py.ground_truth import ContactTruth
+from crawler_msgs_py.messages import ImuState, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, PASSIVE_JOINTS, SEA_JOINTS
 
 

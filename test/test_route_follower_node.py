@@ -13,7 +13,8 @@ from crawler_control.route_config import ROUTE_FOLLOWER_SPECS
 from crawler_control.route_follower_node import RouteFollowerNode
 from crawler_control.route_io import State
 from crawler_model.config import config_dir
-from crawler_msgs_py.messages import BodyCommand, Diagnostic, ImuState, Level, RobotState
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.messages import BodyCommand, ImuState, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, Services, Topics
 from crawler_msgs_py.odometry import OdometryState
 from test_control_nodes import SIM_TIME, Harness, undocumented_parameters

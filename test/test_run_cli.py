@@ -16,7 +16,8 @@ import yaml
 from commands import executable
 from crawler_bringup.cli import main
 from crawler_bringup.monitor import ClimbMonitor, TorqueTracking, verdict
-from crawler_msgs_py.messages import ContactTruth, Diagnostic, Level
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.ground_truth import ContactTruth
 
 ROOT = Path(__file__).parents[1]
 FIELDS = {

@@ -26,7 +26,7 @@ from crawler_bringup.joy_script import load_joy_script
 from crawler_bringup.plan import RunOptions, plan_run
 from crawler_control.teleop_node import TeleopNode
 from crawler_model.config import config_dir
-from crawler_msgs_py.messages import Level
+from crawler_msgs_py.diagnostics import Level
 from crawler_msgs_py.names import Services, Topics
 from crawler_msgs_py.topics import TOPICS
 from node_stack import Stack

@@ -12,13 +12,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from crawler_control.sea_control import (
-    SeaAxis,
-    SeaConfig,
-    SeaTorqueController,
-    scheduled_setpoints,
-    sea_specs,
-)
+from crawler_control.sea_config import SeaConfig, sea_specs
+from crawler_control.sea_control import SeaAxis, SeaTorqueController
+from crawler_control.sea_schedule import scheduled_setpoints
 from crawler_model.config import RobotParams, load_robot_file
 from crawler_model.statics import PipeCase, solve
 from crawler_msgs_py.messages import RobotState, SeaCommand, SeaSetpoint

@@ -16,13 +16,8 @@ from pybullet_utils import bullet_client
 from crawler_bridge.registry import load_plugin
 from crawler_bringup.sim_report import crawl_command, record
 from crawler_msgs_py.backend import BackendSample
-from crawler_msgs_py.messages import (
-    Level,
-    ModuleCommand,
-    RobotCommand,
-    SeaCommand,
-    roll_about_axis,
-)
+from crawler_msgs_py.diagnostics import Level
+from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand, roll_about_axis
 from crawler_msgs_py.names import ALL_JOINTS, DRIVE_JOINTS, PASSIVE_JOINTS
 from crawler_sim_bridge.backend import SimBackend
 from crawler_sim_bridge.errors import SimError

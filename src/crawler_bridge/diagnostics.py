@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from crawler_bridge.logic import STREAMS, CommandGate, Lockstep, Pacer, StreamStatus
-from crawler_msgs_py.messages import Diagnostic, Level
+from crawler_msgs_py.diagnostics import Diagnostic, Level
 
 
 class BridgeDiagnostics:

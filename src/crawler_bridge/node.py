@@ -42,14 +42,9 @@ from crawler_control.params import declare
 from crawler_model.config import load_robot_file
 from crawler_model.params import ParamSpec
 from crawler_msgs_py.backend import Backend, BackendSample
+from crawler_msgs_py.diagnostics import Diagnostic, diagnostic_array
 from crawler_msgs_py.errors import MalformedMessageError
-from crawler_msgs_py.messages import (
-    Diagnostic,
-    ModuleCommand,
-    SeaCommand,
-    diagnostic_array,
-    stamp_to_s,
-)
+from crawler_msgs_py.messages import ModuleCommand, SeaCommand, stamp_to_s
 from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS
 

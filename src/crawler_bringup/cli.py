@@ -22,7 +22,7 @@ from crawler_bringup import bag, envelope_command
 from crawler_bringup import run as run_command
 from crawler_bringup.arguments import PLOT_SUFFIXES, number, number_list, output_file
 from crawler_bringup.errors import UsageError
-from crawler_bringup.plots import plot_sweep
+from crawler_bringup.statics_plots import plot_sweep
 from crawler_model import geometry, statics
 from crawler_model.config import RobotParams
 from crawler_model.sweep import Sweep, sweep

@@ -24,7 +24,8 @@ from crawler_bringup.recorder import Recorder
 from crawler_control.module_sync import ModuleSync
 from crawler_control.module_sync_config import ModuleSyncConfig
 from crawler_control.roll_alignment import RollAlignment, RollAlignmentConfig
-from crawler_control.sea_control import SeaConfig, SeaTorqueController
+from crawler_control.sea_config import SeaConfig
+from crawler_control.sea_control import SeaTorqueController
 from crawler_model import statics
 from crawler_model.config import RobotParams
 from crawler_model.design import load_run

@@ -3,13 +3,12 @@ backend and the control stack on one executor, each node from its YAML under ``c
 the plan's overrides, plus the operator (a fixed crawl command, a joy script or the route
 follower), the recorder and optionally the telemetry bag. One run, one robot: a run refuses to
 start, or stops, when anything else on its ROS domain publishes on its state or command topics
-(:data:`GUARDED_TOPICS`)."""
+(:class:`crawler_bringup.domain_guard.DomainGuard`)."""
 
 from __future__ import annotations
 
 import math
 import time
-from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
@@ -20,12 +19,13 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from crawler_bridge.node import BridgeNode
+from crawler_bringup.domain_guard import DomainGuard
 from crawler_bringup.joy_script import JoyPlayer
 from crawler_bringup.launch_args import clock_remappings
 from crawler_bringup.monitor import ClimbMonitor, TorqueTracking
 from crawler_bringup.plan import RunOptions, RunPlan
 from crawler_bringup.run_nodes import JoyReplayer, RunCommander, RunRecorder
-from crawler_bringup.telemetry import record_topics
+from crawler_bringup.telemetry import LOG_TOPICS, record_topics
 from crawler_control.module_sync_node import ModuleSyncNode
 from crawler_control.node_runtime import make_executor
 from crawler_control.odometry_node import OdometryNode
@@ -39,54 +39,8 @@ from crawler_model.config import config_dir
 from crawler_msgs_py.messages import roll_about_axis
 from crawler_msgs_py.names import Topics
 
-#: Topics of the telemetry bag (``--log``); the ones a backend does not produce stay empty.
-LOG_TOPICS: tuple[str, ...] = (
-    Topics.JOINT_STATES,
-    Topics.IMU,
-    Topics.BODY_COMMAND,
-    Topics.MODULE_COMMANDS,
-    Topics.SEA_COMMANDS,
-    Topics.SEA_SETPOINTS,
-    Topics.E_STOP,
-    Topics.E_STOP_STATE,
-    Topics.DIAGNOSTICS,
-    Topics.JOY,
-    Topics.ROLL_TARGET,
-    Topics.ROLL_COMMAND,
-    Topics.GROUND_TRUTH_POSE,
-    Topics.GROUND_TRUTH_CONTACTS,
-    Topics.ODOM,
-    Topics.ODOM_DISTANCE,
-)
 #: Wall time the bridge waits for the controllers' answers before stepping anyway, s.
 LOCKSTEP_TIMEOUT_S = 5.0
-#: The run's state and command topics: a publisher on one of them outside this run (another
-#: robot, another run) would mix into what the controllers see or the robot does. Not among
-#: them: ``e_stop`` (anyone may latch it) and ``/diagnostics``.
-GUARDED_TOPICS: tuple[str, ...] = (
-    Topics.CLOCK,
-    Topics.ROBOT_DESCRIPTION,
-    Topics.JOINT_STATES,
-    Topics.IMU,
-    Topics.GROUND_TRUTH_POSE,
-    Topics.GROUND_TRUTH_CONTACTS,
-    Topics.JOY,
-    Topics.BODY_COMMAND,
-    Topics.MODULE_COMMANDS,
-    Topics.SEA_COMMANDS,
-    Topics.SEA_SETPOINTS,
-    Topics.ROLL_TARGET,
-    Topics.ROLL_COMMAND,
-    Topics.E_STOP_STATE,
-    Topics.ODOM,
-    Topics.ODOM_DISTANCE,
-)
-#: How long a run listens for others on its domain before it creates its own publishers, s
-#: (wall; DDS discovery on the loopback takes 30–150 ms here, now and then seconds).
-DISCOVERY_S = 0.3
-#: How long a run that found another one keeps its publishers before it leaves, so that the
-#: other one finds it too, s (wall).
-LINGER_S = 2.0
 
 
 def namespace_arguments(namespace: str) -> list[str]:
@@ -99,19 +53,14 @@ def namespace_arguments(namespace: str) -> list[str]:
     return ["--ros-args", *(arg for name, to in rules for arg in ("-r", f"{name}:={to}"))]
 
 
-class DomainConflictError(RuntimeError):
-    """Something outside the run publishes on its guarded topics; the text says what and
-    where (one line)."""
-
-
 class Bringup:
     """The nodes of one run on one executor, on ROS domain ``domain_id`` (None: the
     environment's). Close with :meth:`close` (idempotent).
 
     Raises ValueError (bad parameters, a joy script the pad cannot play), DomainConflictError
     (something else publishes on the guarded topics: checked for `DISCOVERY_S` before the run
-    creates its own publishers, and after each node), and whatever the backend raises when it
-    starts.
+    creates its own publishers, and after each node: :class:`DomainGuard`), and whatever the
+    backend raises when it starts.
     """
 
     def __init__(self, opts: RunOptions, plan: RunPlan, domain_id: int | None = None) -> None:
@@ -129,13 +78,13 @@ class Bringup:
         self.nodes: list[Any] = []
         self.log: Any = None
         self.stepping_wall_s = 0.0
-        self._seen: list[str] = []  # guarded topics seen with a foreign publisher
         ctx = self.context
         sim_time = [Parameter("use_sim_time", value=True)] if plan.sim_time else []
         try:
             self.executor, self.executor_name = make_executor(ctx)
-            self.guard = self.add(rclpy.create_node("run_guard", context=ctx))
-            self._refuse_if_not_alone()
+            guard = self.add(rclpy.create_node("run_guard", context=ctx))
+            self.guard = DomainGuard(guard, self.nodes, self.domain_id)
+            self.guard.refuse_if_not_alone()
             lockstep = [Topics.MODULE_COMMANDS] + (
                 [Topics.SEA_COMMANDS] if opts.sea == "on" else []
             )
@@ -228,44 +177,9 @@ class Bringup:
         """Put ``node`` on the run's executor (closed with the run)."""
         self.nodes.append(node)
         self.executor.add_node(node)
-        self._look_around()
-        return node
-
-    def _refuse_if_not_alone(self) -> None:
-        """Listen for `DISCOVERY_S` before the run has publishers of its own; raise
-        DomainConflictError at the first foreign publisher (the other run is not disturbed)."""
-        deadline = time.monotonic() + DISCOVERY_S
-        while not self._look_around() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        if self._seen:
-            raise self._conflict()
-
-    def foreign_publishers(self) -> list[str]:
-        """The guarded topics with more publishers on the domain than this run's nodes own."""
-        guard = self.guard
-        ours = Counter(p.topic_name for node in self.nodes for p in node.publishers)
-        names = ((topic, guard.resolve_topic_name(topic)) for topic in GUARDED_TOPICS)
-        return [t for t, name in names if guard.count_publishers(name) > ours[name]]
-
-    def _look_around(self) -> list[str]:
-        """Add what `foreign_publishers` finds now to what was seen; returns what was seen."""
         if getattr(self, "guard", None) is not None:
-            self._seen = list(dict.fromkeys([*self._seen, *self.foreign_publishers()]))
-        return self._seen
-
-    def _conflict(self) -> DomainConflictError:
-        return DomainConflictError(
-            f"another robot or run publishes on ROS_DOMAIN_ID {self.domain_id} "
-            f"({', '.join(self._seen)}): one run per domain — leave ROS_DOMAIN_ID unset and "
-            "each run picks a free one"
-        )
-
-    def check_alone(self) -> None:
-        """Raise DomainConflictError if anything else publishes, or published since the run
-        began, on the guarded topics — after `LINGER_S`, so that the other run sees this one."""
-        if self._look_around():
-            time.sleep(LINGER_S)
-            raise self._conflict()
+            self.guard.look_around()
+        return node
 
     def _ready(self) -> bool:
         b = self.bridge
@@ -294,13 +208,13 @@ class Bringup:
         """Spin until the nodes see each other, then until the inputs of the start have arrived
         (the crawl command at module_sync, the SEA schedule at the recorder — online setpoints
         come with the first joint state —, the roll target at roll_alignment), so that every run
-        starts alike. False on timeout. Raises DomainConflictError (`check_alone`) if something
-        else published on the guarded topics meanwhile."""
+        starts alike. False on timeout. Raises DomainConflictError (`DomainGuard.check_alone`) if
+        something else published on the guarded topics meanwhile."""
 
         deadline = time.monotonic() + timeout_s
         while not self._ready():
             if time.monotonic() > deadline:
-                self.check_alone()
+                self.guard.check_alone()
                 return False
             self.executor.spin_once(timeout_sec=0.02)
         speed = self.commander.speed_mps if self.commander.publish_command() else None
@@ -318,10 +232,10 @@ class Bringup:
         ]
         while not all(check() for check in checks):
             if time.monotonic() > deadline:
-                self.check_alone()
+                self.guard.check_alone()
                 return False
             self.executor.spin_once(timeout_sec=0.02)
-        self.check_alone()
+        self.guard.check_alone()
         return True
 
     def run(
@@ -333,7 +247,7 @@ class Bringup:
         """Step ``duration_s`` of backend time; ``progress`` gets the elapsed backend time about
         every 0.1 s of wall time. Returns False if ``should_stop`` ended it early. Raises
         DomainConflictError (after stopping) when something else starts publishing on the
-        guarded topics (`check_alone`: every 0.1 s of wall time and at the end)."""
+        guarded topics (`DomainGuard.check_alone`: every 0.1 s of wall time and at the end)."""
 
         bridge = self.bridge
         start = bridge.now_s()
@@ -347,7 +261,7 @@ class Bringup:
         def _watch() -> None:
             elapsed = bridge.now_s() - start
             progress(elapsed)
-            if self._look_around() or should_stop() or elapsed >= duration_s - 1e-9:
+            if self.guard.look_around() or should_stop() or elapsed >= duration_s - 1e-9:
                 # (elapsed ≥ duration also when there is nothing to step)
                 _finish()
 
@@ -374,7 +288,7 @@ class Bringup:
         finally:
             bridge.on_end = None
             timer.destroy()
-        self.check_alone()
+        self.guard.check_alone()
         return bridge.now_s() >= bridge.end_time_s - 1e-9
 
     def _drain(self, quiet_s: float = 0.05) -> None:

@@ -3,7 +3,7 @@ incline × roll × robot), the scenario and the ``omnicrawler run`` arguments of
 outcome of its run (holds / slips / falls / refused) and what the free-body model predicts.
 
 No rclpy, no matplotlib: `crawler_bringup.envelope_command` runs the cells,
-`crawler_bringup.plots.plot_envelope` draws them.
+`crawler_bringup.envelope_plot.plot_envelope` draws them.
 """
 
 from __future__ import annotations

@@ -41,9 +41,9 @@ from crawler_bringup.envelope import (
     summarise,
     summary_table,
 )
+from crawler_bringup.envelope_plot import plot_envelope
 from crawler_bringup.envelope_runs import MAX_DOMAIN_ID, SchedulerError, run_dask, run_local
 from crawler_bringup.errors import UsageError
-from crawler_bringup.plots import plot_envelope
 from crawler_bringup.progress import ProgressBar
 from crawler_model.config import RobotParams
 

@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from crawler_msgs_py.messages import Diagnostic, Level
+from crawler_msgs_py.diagnostics import Diagnostic, Level
 
 SCENARIO = "vertical_glossy"
 SPEED_MPS = 0.1  # the climb

@@ -11,7 +11,9 @@ from typing import Any
 import numpy as np
 
 from crawler_bringup.recorder import Recorder
-from crawler_msgs_py.messages import ContactTruth, Diagnostic, Level, RobotState
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.ground_truth import ContactTruth
+from crawler_msgs_py.messages import RobotState
 from crawler_msgs_py.names import MODULES, SEA_JOINTS
 
 FALL_THRESHOLD_M = 0.05

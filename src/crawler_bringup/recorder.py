@@ -6,8 +6,8 @@ joint states (angles, efforts = the SEA spring torque estimates for J2/J3) and c
 status (SEA references, traction flags). A source fills what it knows; the rest of a row is
 NaN. ``omnicrawler run`` fills it from the contract topics
 (:class:`crawler_bringup.monitor.ClimbMonitor`), the closed-loop harness and the sim report from
-a backend sample per control step (:meth:`Recorder.add_sample`); :mod:`crawler_bringup.plots`
-draws it.
+a backend sample per control step (:meth:`Recorder.add_sample`);
+:func:`crawler_bringup.climb_plot.plot_climb` draws it.
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 
 from crawler_msgs_py.backend import BackendSample
-from crawler_msgs_py.messages import ContactTruth, RobotState, roll_about_axis
+from crawler_msgs_py.ground_truth import ContactTruth
+from crawler_msgs_py.messages import RobotState, roll_about_axis
 from crawler_msgs_py.names import MODULES, PASSIVE_JOINTS, SEA_JOINTS
 
 _SEA = [PASSIVE_JOINTS.index(j) for j in SEA_JOINTS]

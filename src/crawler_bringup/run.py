@@ -28,12 +28,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from crawler_bringup.compose import Bringup, DomainConflictError
+from crawler_bringup.climb_plot import plot_climb
+from crawler_bringup.compose import Bringup
 from crawler_bringup.domain import DomainError, run_domain
+from crawler_bringup.domain_guard import DomainConflictError
 from crawler_bringup.errors import UsageError
 from crawler_bringup.monitor import ClimbMonitor, TorqueTracking, verdict
 from crawler_bringup.plan import InfeasibleError, RunOptions, plan_run
-from crawler_bringup.plots import plot_climb
 from crawler_bringup.progress import ProgressBar
 from crawler_bringup.run_args import add_arguments as add_arguments  # the registry's entry
 from crawler_bringup.run_args import check_backend_options, options_from_args
@@ -73,7 +74,7 @@ def execute(
     process at once with exit code 130 (no summary; the bag holds what its last checkpoint
     wrote; a real robot's boards fall to their watchdog and hold). Raises UsageError for bad
     parameters, BackendStartError when the backend cannot start, DomainConflictError when
-    something else publishes on the run's topics (crawler_bringup.compose.GUARDED_TOPICS).
+    something else publishes on the run's topics (crawler_bringup.domain_guard.GUARDED_TOPICS).
     """
     interrupted = threading.Event()
 

@@ -31,17 +31,10 @@ from std_msgs.msg import Float64
 from crawler_bringup.joy_script import JoyPlayer
 from crawler_bringup.monitor import ClimbMonitor, TorqueTracking
 from crawler_bringup.odometry_check import OdometryCheck
+from crawler_msgs_py.diagnostics import Diagnostic, namespace_prefix
 from crawler_msgs_py.errors import MalformedMessageError
-from crawler_msgs_py.messages import (
-    BodyCommand,
-    ContactTruth,
-    Diagnostic,
-    RobotState,
-    SeaSetpoint,
-    namespace_prefix,
-    s_to_stamp,
-    stamp_to_s,
-)
+from crawler_msgs_py.ground_truth import ContactTruth
+from crawler_msgs_py.messages import BodyCommand, RobotState, SeaSetpoint, s_to_stamp, stamp_to_s
 from crawler_msgs_py.names import SEA_JOINTS, Topics
 from crawler_msgs_py.odometry import OdometryState
 from crawler_msgs_py.topics import TOPICS

@@ -7,7 +7,7 @@
 * `statics_check`: compare a settled vertical hold with the free-body statics model
   (`crawler_model.equilibrium.freebody_system`) in both directions.
 * ``--plot``: height, per-module normal force and joint torques against time
-  (`crawler_bringup.plots.plot_climb`).
+  (`crawler_bringup.climb_plot.plot_climb`).
 
 ``python -m crawler_bringup.sim_report --snapshot docs/img/vertical_acrylic.png --plot
 docs/img/climb.png --tables`` regenerates the pictures and prints the tables of the docs.
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from crawler_bringup.climb_plot import plot_climb
 from crawler_bringup.closed_loop import record_sample
-from crawler_bringup.plots import plot_climb
 from crawler_bringup.recorder import Recorder
 from crawler_model import equilibrium, geometry, statics, statics_lp
 from crawler_msgs_py.messages import ModuleCommand, RobotCommand, SeaCommand

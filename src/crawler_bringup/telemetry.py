@@ -1,4 +1,5 @@
-"""Telemetry log: a rosbag2 bag in MCAP storage, written with `rosbags`.
+"""Telemetry log: a rosbag2 bag in MCAP storage, written with `rosbags` (``omnicrawler run
+--log`` records `LOG_TOPICS`).
 
 ``ros2 bag info``, Foxglove and rosbags read it. Messages are recorded as the CDR bytes that
 arrived over DDS (raw subscriptions), so recording costs no (de)serialisation. The bag is a
@@ -18,10 +19,30 @@ from rclpy.qos import QoSProfile
 from rosbags.typesys import Stores, get_typestore
 
 from crawler_bringup.bag import BagWriter
+from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS
 
 #: Wall time between checkpoints of the bag (about what a killed process loses), s.
 CHECKPOINT_S = 0.25
+#: Topics of the telemetry bag (``--log``); the ones a backend does not produce stay empty.
+LOG_TOPICS: tuple[str, ...] = (
+    Topics.JOINT_STATES,
+    Topics.IMU,
+    Topics.BODY_COMMAND,
+    Topics.MODULE_COMMANDS,
+    Topics.SEA_COMMANDS,
+    Topics.SEA_SETPOINTS,
+    Topics.E_STOP,
+    Topics.E_STOP_STATE,
+    Topics.DIAGNOSTICS,
+    Topics.JOY,
+    Topics.ROLL_TARGET,
+    Topics.ROLL_COMMAND,
+    Topics.GROUND_TRUTH_POSE,
+    Topics.GROUND_TRUTH_CONTACTS,
+    Topics.ODOM,
+    Topics.ODOM_DISTANCE,
+)
 
 
 def ros_type_name(msg_type: type) -> str:

@@ -26,7 +26,8 @@ from crawler_hw_bridge.config import CanConfig
 from crawler_hw_bridge.emulator import FirmwareEmulator
 from crawler_hw_bridge.wiring import BOARDS
 from crawler_msgs_py.backend import Backend, BackendSample
-from crawler_msgs_py.messages import Diagnostic, RobotCommand
+from crawler_msgs_py.diagnostics import Diagnostic
+from crawler_msgs_py.messages import RobotCommand
 
 _LOG = logging.getLogger("crawler_hw_bridge")
 

@@ -24,7 +24,7 @@ from rclpy.node import Node
 from crawler_control.params import declare, parameter_values
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec
-from crawler_msgs_py.messages import Diagnostic, Level, diagnostic_array
+from crawler_msgs_py.diagnostics import Diagnostic, Level, diagnostic_array
 from crawler_msgs_py.names import Topics
 from crawler_msgs_py.topics import TOPICS
 

@@ -31,14 +31,8 @@ from crawler_control.module_sync_config import (
 )
 from crawler_control.node_runtime import spin_node
 from crawler_model.params import ParamSpec
-from crawler_msgs_py.messages import (
-    BodyCommand,
-    Diagnostic,
-    ImuState,
-    Level,
-    ModuleCommand,
-    RobotState,
-)
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.messages import BodyCommand, ImuState, ModuleCommand, RobotState
 from crawler_msgs_py.names import Topics
 
 LOAD_SOURCES = ("params", "online")

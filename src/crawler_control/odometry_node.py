@@ -24,7 +24,8 @@ from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
 from crawler_control.odometry import ODOMETRY_SPECS, OdometryConfig, PipeOdometry
 from crawler_model.params import ParamSpec
-from crawler_msgs_py.messages import Diagnostic, ImuState, Level, RobotState
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.messages import ImuState, RobotState
 from crawler_msgs_py.names import MODULES, Topics
 
 try:  # optional: TF needs tf2_msgs, which the pip-only ROS wheels may lack

@@ -36,7 +36,8 @@ from crawler_control.roll_alignment import (
     RollOutput,
 )
 from crawler_model.params import ParamSpec
-from crawler_msgs_py.messages import Diagnostic, ImuState, Level
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.messages import ImuState
 from crawler_msgs_py.names import Services, Topics
 
 

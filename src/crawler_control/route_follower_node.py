@@ -38,7 +38,8 @@ from crawler_control.route_follower import RouteFollower
 from crawler_control.route_io import ACTIVE, RollRequest, RouteCommand, RouteMeasurement, State
 from crawler_model.params import ParamSpec
 from crawler_model.route import Route, load_route
-from crawler_msgs_py.messages import BodyCommand, Diagnostic, Level, RobotState
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.messages import BodyCommand, RobotState
 from crawler_msgs_py.names import Services, Topics
 from crawler_msgs_py.odometry import OdometryState
 

@@ -13,7 +13,7 @@ hold (the last torque command: the SEAs keep clamping) once when joint states go
 the hold while the bridge's ``e_stop_state`` (the one e-stop latch, latched) says latched. A
 tripped limit latches a fault (holding, ``/diagnostics`` ERROR) until the
 ``~/reset_fault`` service (std_srvs/Trigger) clears it. The parameters are
-:func:`crawler_control.sea_control.sea_specs`; their hardware defaults (k_s, motor limits,
+:func:`crawler_control.sea_config.sea_specs`; their hardware defaults (k_s, motor limits,
 spring travel, joint torque limit) come from ``config/robot.yaml``.
 
 ``~/branch_release`` (std_srvs/SetBool; online only): true arms
@@ -34,25 +34,15 @@ from std_srvs.srv import SetBool, Trigger
 from crawler_control.clamping import ClampingConfig, ClampingScheduler, pipe_attitude_deg
 from crawler_control.controller_node import ControllerNode
 from crawler_control.node_runtime import spin_node
-from crawler_control.sea_control import (
-    SeaConfig,
-    SeaTorqueController,
-    check_setpoint,
-    scheduled_setpoints,
-    sea_specs,
-)
+from crawler_control.sea_config import SeaConfig, check_setpoint, sea_specs
+from crawler_control.sea_control import SeaTorqueController
 from crawler_control.sea_release import BranchRelease, ReleaseConfig
+from crawler_control.sea_schedule import scheduled_setpoints
 from crawler_control.slip_clamping import SlipBoostConfig, SlipClamping
 from crawler_model.params import ParamSpec
 from crawler_model.statics import SEA_HEADROOM
-from crawler_msgs_py.messages import (
-    Diagnostic,
-    ImuState,
-    Level,
-    RobotState,
-    SeaCommand,
-    SeaSetpoint,
-)
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.messages import ImuState, RobotState, SeaCommand, SeaSetpoint
 from crawler_msgs_py.names import Topics
 
 

@@ -28,7 +28,8 @@ from crawler_control.node_runtime import spin_node
 from crawler_control.teleop import EStopRequest, JoySample, JoyTeleop, TeleopOutput
 from crawler_control.teleop_config import TELEOP_SPECS, TeleopConfig
 from crawler_model.params import ParamSpec
-from crawler_msgs_py.messages import Diagnostic, Level, stamp_to_s
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.messages import stamp_to_s
 from crawler_msgs_py.names import Services, Topics
 
 

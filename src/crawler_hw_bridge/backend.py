@@ -70,7 +70,8 @@ from crawler_hw_bridge.schedule import check_schedule
 from crawler_hw_bridge.wiring import BOARDS
 from crawler_model.config import RobotSpec, load_robot_file
 from crawler_msgs_py.backend import Backend, BackendSample
-from crawler_msgs_py.messages import Diagnostic, RobotCommand
+from crawler_msgs_py.diagnostics import Diagnostic
+from crawler_msgs_py.messages import RobotCommand
 
 _LOG = logging.getLogger("crawler_hw_bridge")
 #: After start and after an e-stop release, boards still in ESTOP are sent RELEASE for this

@@ -12,7 +12,7 @@ from crawler_hw_bridge.codec import CodecStats
 from crawler_hw_bridge.config import CanConfig
 from crawler_hw_bridge.e2e import E2EStats
 from crawler_hw_bridge.enums import HOLDING_FAULTS, BoardState, ConfigKey, Fault
-from crawler_msgs_py.messages import Diagnostic, Level
+from crawler_msgs_py.diagnostics import Diagnostic, Level
 
 DIAG_PREFIX = "omnicrawler/can: "
 _READY = (BoardState.READY, BoardState.ENABLED, BoardState.HOLD)

@@ -11,14 +11,9 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
-from crawler_msgs_py.messages import (
-    ContactTruth,
-    Diagnostic,
-    GroundTruthPose,
-    ImuState,
-    RobotCommand,
-    RobotState,
-)
+from crawler_msgs_py.diagnostics import Diagnostic
+from crawler_msgs_py.ground_truth import ContactTruth, GroundTruthPose
+from crawler_msgs_py.messages import ImuState, RobotCommand, RobotState
 
 
 @dataclass(frozen=True)

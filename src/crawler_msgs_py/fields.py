@@ -1,6 +1,7 @@
 """Checked conversion of message fields: stamps, float arrays and joint-name order (the
-helpers of :mod:`crawler_msgs_py.messages`). Errors are :class:`MalformedMessageError` with a
-text that names the field."""
+helpers of :mod:`crawler_msgs_py.messages`, :mod:`~crawler_msgs_py.ground_truth` and
+:mod:`~crawler_msgs_py.diagnostics`). Errors are :class:`MalformedMessageError` with a text that
+names the field."""
 
 from __future__ import annotations
 

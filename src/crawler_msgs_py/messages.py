@@ -1,24 +1,24 @@
-"""Typed dataclasses of the contract and their conversion to/from common_interfaces messages.
+"""Typed dataclasses of the robot's own streams and their conversion to/from common_interfaces
+messages: the measured joints, the module and SEA commands, the body command and the IMU (with
+the roll about the pipe axis it gives).
 
 ``from_msg`` never trusts its input: wrong lengths, unknown or duplicate names, missing joints
 and non-finite numbers raise :class:`MalformedMessageError` with a text that names the field.
-Units are SI throughout (rad, rad/s, Nm, m, m/s, N).
+Units are SI throughout (rad, rad/s, Nm, m, m/s). The simulation's ground truth is in
+:mod:`crawler_msgs_py.ground_truth`, ``/diagnostics`` in :mod:`crawler_msgs_py.diagnostics`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, replace
-from enum import IntEnum
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, Twist
+from geometry_msgs.msg import Twist
 from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from crawler_msgs_py.errors import MalformedMessageError
 from crawler_msgs_py.fields import (
@@ -30,14 +30,7 @@ from crawler_msgs_py.fields import (
     s_to_stamp,
     stamp_to_s,
 )
-from crawler_msgs_py.names import (
-    ALL_JOINTS,
-    MODULE_ACTUATORS,
-    MODULES,
-    SEA_JOINTS,
-    SEA_MOTORS,
-    Frames,
-)
+from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, SEA_JOINTS, SEA_MOTORS, Frames
 
 
 @dataclass(frozen=True)
@@ -308,151 +301,3 @@ def roll_about_axis(orientation_xyzw: Sequence[float], axis: Sequence[float]) ->
     ref /= np.linalg.norm(ref)
     body_z = rot[:, 2] - a * (rot[:, 2] @ a)
     return math.atan2(float(np.cross(ref, body_z) @ a), float(ref @ body_z))
-
-
-@dataclass(frozen=True)
-class GroundTruthPose:
-    """True pose of ``base_link`` in ``world`` (sim only): position (m), quaternion x, y, z, w."""
-
-    stamp_s: float
-    position: np.ndarray
-    orientation: np.ndarray
-
-    def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "position", finite_array("ground_truth/pose.position", self.position, 3)
-        )
-        object.__setattr__(
-            self, "orientation", finite_array("ground_truth/pose.orientation", self.orientation, 4)
-        )
-
-    def to_msg(self, msg: PoseStamped | None = None) -> PoseStamped:
-        """This pose as a PoseStamped: a new one, or ``msg`` filled in place and returned."""
-        msg = PoseStamped() if msg is None else msg
-        s_to_stamp(self.stamp_s, msg.header.stamp)
-        msg.header.frame_id = Frames.WORLD
-        p, q = msg.pose.position, msg.pose.orientation
-        p.x, p.y, p.z = self.position.tolist()
-        q.x, q.y, q.z, q.w = self.orientation.tolist()
-        return msg
-
-    @classmethod
-    def from_msg(cls, msg: PoseStamped) -> GroundTruthPose:
-        p, q = msg.pose.position, msg.pose.orientation
-        return cls(
-            stamp_to_s(msg.header.stamp), np.array([p.x, p.y, p.z]), np.array([q.x, q.y, q.z, q.w])
-        )
-
-
-@dataclass(frozen=True)
-class ContactTruth:
-    """Per-module wall contact (sim only), each in module order m1..m3.
-
-    axial_position_m: displacement of base_link along the pipe axis since start (m, + forward);
-    normal_force_n: total wall normal force on the module (N, ≥ 0);
-    traction_force_n: axial force the crawler exerts on the wall's reaction (N, + = forward);
-    slip_velocity_mps: track speed minus ground speed along the axis (m/s).
-    """
-
-    axial_position_m: float
-    normal_force_n: np.ndarray
-    traction_force_n: np.ndarray
-    slip_velocity_mps: np.ndarray
-    FIELDS: ClassVar[tuple[str, ...]] = ("normal_force_n", "traction_force_n", "slip_velocity_mps")
-
-    def __post_init__(self) -> None:
-        finite_array("ground_truth/contacts.axial_position_m", (self.axial_position_m,))
-        for f in self.FIELDS:
-            object.__setattr__(
-                self, f, finite_array(f"ground_truth/contacts.{f}", getattr(self, f), len(MODULES))
-            )
-
-    def to_msg(self, msg: Float64MultiArray | None = None) -> Float64MultiArray:
-        """Layout: data[0] = axial_position_m, then a module × field block (row-major). A new
-        message, or ``msg`` filled in place and returned."""
-        msg = Float64MultiArray() if msg is None else msg
-        n, k = len(MODULES), len(self.FIELDS)
-        msg.layout.data_offset = 1
-        msg.layout.dim = [
-            MultiArrayDimension(label="module", size=n, stride=n * k),
-            MultiArrayDimension(label=",".join(self.FIELDS), size=k, stride=k),
-        ]
-        block = np.column_stack([getattr(self, f) for f in self.FIELDS])
-        put(msg.data, np.concatenate(((self.axial_position_m,), block.ravel())))
-        return msg
-
-    @classmethod
-    def from_msg(cls, msg: Float64MultiArray) -> ContactTruth:
-        n, k = len(MODULES), len(cls.FIELDS)
-        if len(msg.data) != 1 + n * k:
-            raise MalformedMessageError(
-                f"ground_truth/contacts.data: expected {1 + n * k} values, got {len(msg.data)}"
-            )
-        data = finite_array("ground_truth/contacts.data", msg.data)
-        block = data[1:].reshape(n, k)
-        return checked(
-            cls,
-            axial_position_m=float(data[0]),
-            **{f: block[:, i].copy() for i, f in enumerate(cls.FIELDS)},
-        )
-
-
-class Level(IntEnum):
-    """diagnostic_msgs/DiagnosticStatus levels."""
-
-    OK = 0
-    WARN = 1
-    ERROR = 2
-    STALE = 3
-
-
-@dataclass(frozen=True)
-class Diagnostic:
-    """One component's health, e.g. ``omnicrawler/sim_bridge: watchdog``."""
-
-    name: str
-    level: Level
-    message: str
-    values: dict[str, str] = field(default_factory=dict)
-    hardware_id: str = ""
-
-    def to_msg(self) -> DiagnosticStatus:
-        return DiagnosticStatus(
-            level=bytes([int(self.level)]),
-            name=self.name,
-            message=self.message,
-            hardware_id=self.hardware_id,
-            values=[KeyValue(key=k, value=str(v)) for k, v in self.values.items()],
-        )
-
-    @classmethod
-    def from_msg(cls, msg: DiagnosticStatus) -> Diagnostic:
-        raw = msg.level[0] if isinstance(msg.level, bytes | bytearray) else int(msg.level)
-        try:
-            level = Level(raw)
-        except ValueError:
-            raise MalformedMessageError(
-                f"diagnostics.level: {raw} is not one of {[int(v) for v in Level]}"
-            ) from None
-        return cls(
-            msg.name, level, msg.message, {kv.key: kv.value for kv in msg.values}, msg.hardware_id
-        )
-
-
-def namespace_prefix(namespace: str) -> str:
-    """What names a diagnostic of a node in ``namespace`` (absolute) begin with on the shared
-    ``/diagnostics``: ``""`` at the root, ``"robot1/"`` under ``/robot1``."""
-    inner = namespace.strip("/")
-    return f"{inner}/" if inner else ""
-
-
-def diagnostic_array(
-    stamp_s: float, entries: Iterable[Diagnostic], namespace: str = "/"
-) -> DiagnosticArray:
-    """Pack diagnostics for ``/diagnostics``, each name under :func:`namespace_prefix`, so that
-    robots in other namespaces sharing the topic stay apart."""
-    msg = DiagnosticArray()
-    msg.header.stamp = s_to_stamp(stamp_s)
-    prefix = namespace_prefix(namespace)
-    msg.status = [replace(e, name=prefix + e.name).to_msg() for e in entries]
-    return msg

@@ -9,7 +9,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from crawler_msgs_py.messages import Diagnostic, Level, RobotCommand
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.messages import RobotCommand
 from crawler_msgs_py.names import (
     DRIVE_JOINTS,
     MODULES,

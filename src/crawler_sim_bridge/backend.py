@@ -24,14 +24,9 @@ from crawler_model.config import RobotParams
 from crawler_model.pipes import PipeWorld
 from crawler_model.scenario import Scenario, load_scenario
 from crawler_msgs_py.backend import Backend, BackendSample
-from crawler_msgs_py.messages import (
-    ContactTruth,
-    Diagnostic,
-    Level,
-    RobotCommand,
-    RobotState,
-    SeaCommand,
-)
+from crawler_msgs_py.diagnostics import Diagnostic, Level
+from crawler_msgs_py.ground_truth import ContactTruth
+from crawler_msgs_py.messages import RobotCommand, RobotState, SeaCommand
 from crawler_msgs_py.names import MODULES
 from crawler_sim_bridge.actuation import Actuation
 from crawler_sim_bridge.client import connect

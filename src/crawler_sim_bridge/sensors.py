@@ -7,7 +7,8 @@ import numpy as np
 import pybullet
 from scipy.spatial.transform import Rotation
 
-from crawler_msgs_py.messages import GroundTruthPose, ImuState
+from crawler_msgs_py.ground_truth import GroundTruthPose
+from crawler_msgs_py.messages import ImuState
 from crawler_sim_bridge.world import RobotBody
 
 

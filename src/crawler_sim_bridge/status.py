@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from crawler_msgs_py.messages import Diagnostic, Level
+from crawler_msgs_py.diagnostics import Diagnostic, Level
 
 DIAG_PREFIX = "omnicrawler/sim_backend"
 
