@@ -7,7 +7,10 @@ the report: climbed (displacement along the route), peak, max slip, faults, verd
 bag's ground truth (to measure only): where base_link ended (world, m), in which pipe (``main``
 or ``branches[0]``) and how far along it, and the robot's roll about the pipe axis there, from
 its IMU; from the bag's ``/diagnostics``: the phases of sea_torque_controller's branch release
-(the operator's button) and when and where (base_link) it let go.
+(the operator's button), module 1's yaw j1 + j2 while it was armed (the release fires on its
+rising crossing of ``release.trigger_deg``) and when and where (base_link) it let go, and
+roll_alignment's phases
+(the roll snap button) with their targets and errors.
 
     python bench/pipe_network_joy.py [--backends sim,can-emulated] [--only bend_90 ...]
         [--physics-hz 240 --rate 240] [--plots DIR]
@@ -41,7 +44,7 @@ RUNS = {
     "t_junction_straight": ("t_junction_swept", "t_junction_straight", 12.0),
     "t_junction_branch": ("t_junction_swept", "t_junction_branch", 15.0),
     "network_straight": ("pipe_network", "network_straight", 26.5),
-    "network_branch": ("pipe_network", "network_branch", 30.0),
+    "network_branch": ("pipe_network", "network_branch", 34.0),
 }
 
 
@@ -59,7 +62,33 @@ def end_of_run(bag: Path, scenario: str) -> dict[str, Any]:
         "end_off_axis_m": round(float(dist), 4),
         "end_roll_deg": round(roll_deg(data, scenario, data["pose_t_s"][-1]), 1),
         **branch_release(bag, data),
+        "roll_alignments": roll_alignments(bag),
     }
+
+
+def roll_alignments(bag: Path) -> list[dict[str, Any]]:
+    """Each change of roll_alignment's phase on ``/diagnostics`` (the operator's roll snaps): sim
+    time (s), phase, target and error (deg, as the node reported them)."""
+    out: list[dict[str, Any]] = []
+    with AnyReader([bag]) as reader:
+        wanted = [c for c in reader.connections if c.topic == "/diagnostics"]
+        for conn, _, raw in reader.messages(connections=wanted):
+            msg = reader.deserialize(raw, conn.msgtype)
+            for status in msg.status:
+                if not status.name.endswith("roll_alignment: alignment"):
+                    continue
+                v = {kv.key: kv.value for kv in status.values}
+                if not out or out[-1]["phase"] != v["phase"]:
+                    t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                    out.append(
+                        {
+                            "t_s": round(t, 2),
+                            "phase": v["phase"],
+                            "target_deg": v["target_deg"],
+                            "error_deg": v["error_deg"],
+                        }
+                    )
+    return out
 
 
 def branch_release(bag: Path, data: dict[str, Any]) -> dict[str, Any]:
@@ -67,7 +96,7 @@ def branch_release(bag: Path, data: dict[str, Any]) -> dict[str, Any]:
     release, in order, and the sim time (s) and base_link's position (m) at the first
     ``released``."""
     phases: list[str] = []
-    released_s = None
+    released_s = holding_s = None
     with AnyReader([bag]) as reader:
         wanted = [c for c in reader.connections if c.topic == "/diagnostics"]
         for conn, _, raw in reader.messages(connections=wanted):
@@ -78,9 +107,22 @@ def branch_release(bag: Path, data: dict[str, Any]) -> dict[str, Any]:
                 phase = {v.key: v.value for v in status.values}.get("branch_release")
                 if phase is not None and (not phases or phases[-1] != phase):
                     phases.append(phase)
+                    t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
                     if phase == "released" and released_s is None:
-                        released_s = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                        released_s = t
+                    if phase == "holding" and holding_s is None:
+                        holding_s = t
     out: dict[str, Any] = {"release_phases": phases, "released_s": released_s}
+    if holding_s is not None:  # module 1's yaw (j1 + j2) while armed, up to the release
+        t = data["t_s"]
+        armed = (t >= holding_s) & (t <= (released_s if released_s is not None else t[-1]))
+        yaw = np.degrees(data["joint"]["j1"]["position"] + data["joint"]["j2"]["position"])[armed]
+        if yaw.size:
+            out["armed_yaw_deg"] = {
+                "first": round(float(yaw[0]), 1),
+                "min": round(float(yaw.min()), 1),
+                "max": round(float(yaw.max()), 1),
+            }
     if released_s is not None:
         k = min(int(np.searchsorted(data["pose_t_s"], released_s)), len(data["pose_t_s"]) - 1)
         out["released_at_m"] = np.round(data["pose_m"][k], 4).tolist()

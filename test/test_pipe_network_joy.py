@@ -23,13 +23,13 @@ RATE = {"physics_hz": 240.0, "rate_hz": 240.0}
 SCRIPTS = ROOT / "config" / "joy_scripts"
 #: script -> the rolls (deg, in order) it commands at teleop's turbo scale: quarter turns, but
 #: network_branch's choice, which rolls from where the horizontal run's drift left the robot
-#: (≈ -170°) to -90° (88.6° of roll per 90° commanded)
+#: (≈ -170°) short of -90°, where the roll snap takes over
 ROLLS = {
     "bend_90_roll_through": [-90.0],
     "t_junction_branch": [-90.0],
     "t_junction_straight": [],
     "network_straight": [-90.0],
-    "network_branch": [-90.0, 81.5],
+    "network_branch": [-90.0, 70.0],
 }
 
 
@@ -106,6 +106,19 @@ def test_the_branch_scripts_arm_the_release_at_rest_before_the_roll_into_the_bra
     assert "deadman" in steps[i].buttons and not dict(steps[i].axes)  # at rest, driving
     assert all("crawl" not in dict(s.axes) for s in steps[i:last_roll])  # then the roll
     assert all("deadman" in s.buttons for s in steps[i:-1])  # held until the end
+
+
+def test_network_branch_snaps_the_roll_at_rest_after_the_stick_and_before_driving() -> None:
+    steps = load_joy_script(SCRIPTS / "network_branch.yaml").steps
+    (i,) = [i for i, s in enumerate(steps) if "snap" in s.buttons]  # one fresh press
+    last_roll = max(j for j, s in enumerate(steps) if "roll" in dict(s.axes))
+    first_drive = min(j for j, s in enumerate(steps) if j > i and "crawl" in dict(s.axes))
+    assert last_roll < i < first_drive
+    assert all(
+        not dict(s.axes) and "deadman" in s.buttons for s in steps[last_roll + 1 : first_drive]
+    )
+    # roll_alignment has time to finish: ≤ 45° at ≤ 0.4 rad/s, then 0.3 s settled
+    assert steps[first_drive].t_s - steps[i].t_s >= math.radians(45.0) / 0.4 + 0.3
 
 
 def test_the_route_keeps_one_position_per_stamp() -> None:

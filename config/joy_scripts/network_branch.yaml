@@ -1,19 +1,21 @@
 # Through `pipe_network` into the side branch (issue 13): `omnicrawler run --scenario
-# pipe_network --duration 30 --joy-script config/joy_scripts/network_branch.yaml`.
+# pipe_network --duration 34 --joy-script config/joy_scripts/network_branch.yaml`.
 # As network_straight.yaml up to the stop before the junction (base_link ~0.33 m before it, at
-# roll ≈ -170°: the horizontal run's drift); then the choice:
+# roll ≈ -170°: the horizontal run's drift, 7-26° from run to run); then the choice:
 #  15.3 s   press the branch release button (role `branch`: branch_release_button, A / cross):
-#           the SEAs hold firmly through the roll and the approach, and let go once module 1 turns into the entry (j1 + j2 through 10°)
-#  15.7 s   roll +81.5° (0.6 rad/s for 2.371 s): to ≈ -90°, modules 1/3 toward +y, the zig-zag
-#           plane in the branch's plane (x-y)
-#  18.8 s   drive 0.15 m at 0.1 m/s, then 0.35 m at 0.05 m/s (no turbo) while module 1 turns in
-#           and the chain follows (at 0.1 m/s it folds at J2), then 0.25 m at 0.1 m/s
-#  29.8 s   stop, everything released: the deadman's release ends the branch release
-# Measured (docs/control.md "Through the pipe network", default rates): in the branch in 3 of 4
-# runs on sim and 1 of 4 on can-emulated (released at base_link x 0.773-0.776 m, the junction
-# at 0.9 m; base_link ends 0.43-0.47 m along the branch, 31-64 mm of slip); the others wedge
-# (holding): the open-loop roll must end within ~2° of -90°, and the drift before it varies
-# from run to run.
+#           the SEAs hold firmly through the roll and the approach, and let go once module 1
+#           turns into the entry (j1 + j2 rising through 10°)
+#  15.7 s   roll +70° by stick (0.6 rad/s for 2.036 s): short of -90° whatever the drift
+#  17.9 s   press the roll snap button (role `snap`: roll_snap_button, X / square):
+#           roll_alignment finishes the roll in closed loop at the nearest quarter turn, -90°
+#           (modules 1/3 toward +y, the zig-zag plane in the branch's plane x-y), within 1°
+#  20.8 s   drive 0.5 m at 0.05 m/s (no turbo) from the stop, as the route follower traverses
+#           a junction, while module 1 turns in and the chain follows; then 0.25 m at 0.1 m/s
+#  33.3 s   stop, everything released: the deadman's release ends the branch release
+# Measured (docs/control.md "Through the pipe network", default rates): in the branch in 5 of
+# 6 runs on sim and 5 of 6 on can-emulated (released at base_link x ≈ 0.773 m, the junction at
+# 0.9 m; base_link ends ≈ 0.45 m along the branch, 45-57 mm of slip); the other two wedged at
+# the crotch, holding, the release never fired, though the snap had rolled to -90.0 ± 0.2°.
 joy_script:
   rate_hz: 50
   steps:
@@ -41,15 +43,16 @@ joy_script:
     - t_s: 15.7
       buttons: [deadman, turbo]
       axes: {roll: 1.0}
-    - t_s: 18.071
+    - t_s: 17.736
       buttons: [deadman, turbo]
-    - t_s: 18.8
+    - t_s: 17.9
+      buttons: [deadman, turbo, snap]    # roll_snap_button (X / square): roll_alignment finishes
+    - t_s: 18.1                          # the roll at the nearest quarter turn, -90°
+      buttons: [deadman, turbo]
+    - t_s: 20.8
+      buttons: [deadman]              # 0.05 m/s (no turbo) from the stop, as the route follower
+      axes: {crawl: 1.0}              # traverses a junction, while module 1 turns in
+    - t_s: 30.8
       buttons: [deadman, turbo]
       axes: {crawl: 1.0}
-    - t_s: 20.3
-      buttons: [deadman]              # 0.05 m/s while module 1 turns in and the chain follows
-      axes: {crawl: 1.0}
-    - t_s: 27.3
-      buttons: [deadman, turbo]
-      axes: {crawl: 1.0}
-    - t_s: 29.8
+    - t_s: 33.3
