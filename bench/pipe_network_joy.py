@@ -27,6 +27,7 @@ import json
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -66,28 +67,26 @@ def end_of_run(bag: Path, scenario: str) -> dict[str, Any]:
     }
 
 
-def roll_alignments(bag: Path) -> list[dict[str, Any]]:
-    """Each change of roll_alignment's phase on ``/diagnostics`` (the operator's roll snaps): sim
-    time (s), phase, target and error (deg, as the node reported them)."""
-    out: list[dict[str, Any]] = []
+def statuses(bag: Path, name_end: str) -> Iterator[tuple[float, dict[str, str]]]:
+    """(stamp s, values) of each ``/diagnostics`` status whose name ends with ``name_end``."""
     with AnyReader([bag]) as reader:
         wanted = [c for c in reader.connections if c.topic == "/diagnostics"]
         for conn, _, raw in reader.messages(connections=wanted):
             msg = reader.deserialize(raw, conn.msgtype)
+            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             for status in msg.status:
-                if not status.name.endswith("roll_alignment: alignment"):
-                    continue
-                v = {kv.key: kv.value for kv in status.values}
-                if not out or out[-1]["phase"] != v["phase"]:
-                    t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-                    out.append(
-                        {
-                            "t_s": round(t, 2),
-                            "phase": v["phase"],
-                            "target_deg": v["target_deg"],
-                            "error_deg": v["error_deg"],
-                        }
-                    )
+                if status.name.endswith(name_end):
+                    yield t, {kv.key: kv.value for kv in status.values}
+
+
+def roll_alignments(bag: Path) -> list[dict[str, Any]]:
+    """Each change of roll_alignment's phase on ``/diagnostics`` (the operator's roll snaps): sim
+    time (s), phase, target and error (deg, as the node reported them)."""
+    out: list[dict[str, Any]] = []
+    for t, v in statuses(bag, "roll_alignment: alignment"):
+        if not out or out[-1]["phase"] != v["phase"]:
+            keys = ("phase", "target_deg", "error_deg")
+            out.append({"t_s": round(t, 2), **{k: v[k] for k in keys}})
     return out
 
 
@@ -97,21 +96,14 @@ def branch_release(bag: Path, data: dict[str, Any]) -> dict[str, Any]:
     ``released``."""
     phases: list[str] = []
     released_s = holding_s = None
-    with AnyReader([bag]) as reader:
-        wanted = [c for c in reader.connections if c.topic == "/diagnostics"]
-        for conn, _, raw in reader.messages(connections=wanted):
-            msg = reader.deserialize(raw, conn.msgtype)
-            for status in msg.status:
-                if not status.name.endswith("sea_torque_controller: torque control"):
-                    continue
-                phase = {v.key: v.value for v in status.values}.get("branch_release")
-                if phase is not None and (not phases or phases[-1] != phase):
-                    phases.append(phase)
-                    t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-                    if phase == "released" and released_s is None:
-                        released_s = t
-                    if phase == "holding" and holding_s is None:
-                        holding_s = t
+    for t, v in statuses(bag, "sea_torque_controller: torque control"):
+        phase = v.get("branch_release")
+        if phase is not None and (not phases or phases[-1] != phase):
+            phases.append(phase)
+            if phase == "released" and released_s is None:
+                released_s = t
+            if phase == "holding" and holding_s is None:
+                holding_s = t
     out: dict[str, Any] = {"release_phases": phases, "released_s": released_s}
     if holding_s is not None:  # module 1's yaw (j1 + j2) while armed, up to the release
         t = data["t_s"]
