@@ -76,6 +76,22 @@ class Stack:
             )
         return started
 
+    def discover(self, wall_s=10.0):
+        """Spin until the bridge and the controllers see each other: both command topics
+        published to it and ``joint_states`` subscribed by every controller (discovery under
+        load takes longer than any fixed wait)."""
+        bridge = self.bridge
+        controllers = len(self.nodes) - 2  # all but the probe and the bridge
+        end = time.monotonic() + wall_s
+        while not (
+            bridge.count_publishers("/module_commands") >= 1
+            and bridge.count_publishers("/sea_commands") >= 1
+            and bridge.count_subscribers("/joint_states") >= controllers
+        ):
+            assert time.monotonic() < end, "the bridge and the controllers did not discover"
+            self.executor.spin_once(timeout_sec=0.01)
+        self.spin(0.1)
+
     def spin(self, wall_s):
         end = time.monotonic() + wall_s
         while time.monotonic() < end:

@@ -132,7 +132,7 @@ def test_a_bridge_started_first_holds_the_robot_until_the_controllers_command(st
     assert -0.015 < alone <= 0.0  # held, not falling
     joined_s = stack.bridge.now_s()
     stack.start_controllers()
-    stack.spin(0.5)  # discovery
+    stack.discover()
     stack.run_to(joined_s + 2.0)
     assert stack.safety().message == "armed"
     t, x = stack.x()
@@ -151,7 +151,7 @@ def test_controllers_started_first_do_not_sag_the_robot(stack):
     stack.start_controllers()
     stack.spin(0.5)
     stack.start_bridge()
-    stack.spin(0.5)  # discovery
+    stack.discover()
     stack.run_to(2.0)
     assert stack.safety().message == "armed"
     _t, x = stack.x()
