@@ -109,11 +109,12 @@ def branch_release(bag: Path, data: dict[str, Any]) -> dict[str, Any]:
         t = data["t_s"]
         armed = (t >= holding_s) & (t <= (released_s if released_s is not None else t[-1]))
         yaw = np.degrees(data["joint"]["j1"]["position"] + data["joint"]["j2"]["position"])[armed]
-        if yaw.size:
+        if yaw.size:  # the roll takes it down; module 1 turning in brings it back up
+            low = int(yaw.argmin())
             out["armed_yaw_deg"] = {
                 "first": round(float(yaw[0]), 1),
-                "min": round(float(yaw.min()), 1),
-                "max": round(float(yaw.max()), 1),
+                "min": round(float(yaw[low]), 1),
+                "peak_after_min": round(float(yaw[low:].max()), 1),
             }
     if released_s is not None:
         k = min(int(np.searchsorted(data["pose_t_s"], released_s)), len(data["pose_t_s"]) - 1)
