@@ -13,7 +13,7 @@ roll_alignment's phases
 (the roll snap button) with their targets and errors.
 
     python bench/pipe_network_joy.py [--backends sim,can-emulated] [--only bend_90 ...]
-        [--physics-hz 240 --rate 240] [--plots DIR]
+        [--physics-hz 240 --rate 240] [--plots DIR] [--bags DIR]
 
 Without ``--physics-hz`` / ``--rate`` the runs take ``omnicrawler run``'s defaults (1 kHz
 physics, 200 Hz control). Prints ONE JSON object. About 14 min at 240 Hz on this 2-core machine
@@ -159,12 +159,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--physics-hz", type=float, default=None, help="(the run's default)")
     parser.add_argument("--rate", type=float, default=None, help="(the run's default)")
     parser.add_argument("--plots", type=Path, default=None, help="write each run's --plot here")
+    parser.add_argument("--bags", type=Path, default=None, help="keep each run's bag here")
     args = parser.parse_args(argv)
     out: dict[str, Any] = {"physics_hz": args.physics_hz, "rate_hz": args.rate, "runs": {}}
     with tempfile.TemporaryDirectory() as tmp:
+        bags = Path(tmp) if args.bags is None else args.bags
+        bags.mkdir(parents=True, exist_ok=True)
         for name in args.only or RUNS:
             for backend in args.backends.split(","):
-                out["runs"][f"{name}/{backend}"] = run_one(name, backend, Path(tmp), args)
+                out["runs"][f"{name}/{backend}"] = run_one(name, backend, bags, args)
     print(json.dumps(out))
     return 0
 
