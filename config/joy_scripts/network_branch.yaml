@@ -12,11 +12,11 @@
 #  20.8 s   drive 0.5 m at 0.05 m/s (no turbo) from the stop, as the route follower traverses
 #           a junction, while module 1 turns in and the chain follows; then 0.25 m at 0.1 m/s
 #  33.3 s   stop, everything released: the deadman's release ends the branch release
-# Measured (docs/control.md "Through the pipe network", default rates): in the branch in 11 of
-# 12 runs on sim and 10 of 12 on can-emulated (released at base_link x ≈ 0.773 m, the junction
+# Measured (docs/control.md "Through the pipe network", default rates): in the branch in 13 of
+# 16 runs on sim and 12 of 15 on can-emulated (released at base_link x ≈ 0.773 m, the junction
 # at 0.9 m; base_link ends ≈ 0.45 m along the branch, 44-75 mm of slip); the others wedged at the
-# crotch, holding: the release never fired (module 1 did not turn in to j1 + j2 = 10°), though
-# the snap had rolled to -90.0 ± 0.2°.
+# crotch, holding: the release never fired (module 1's j1 + j2 peaked at 9.2-9.4°, short of the
+# 10° trigger), though the snap had rolled to -90.0 ± 0.2°.
 joy_script:
   rate_hz: 50
   steps:
