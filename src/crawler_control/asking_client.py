@@ -25,11 +25,20 @@ class AskingClient:
     def srv_name(self) -> str:
         return self._client.srv_name
 
-    def call(self, request: Any, what: str, answered: Callable[[bool], None] | None = None) -> None:
-        """Send ``request`` (``what`` it does, for the log). With ``answered`` it asks for
-        something: ``answered(accepted)`` gets the answer (False also when the service is
-        missing) and a refusal is a throttled warning. Without, it ends something, and a
-        refusal (nothing left to end) is info. A missing service is a throttled warning."""
+    def ask(self, request: Any, what: str, answered: Callable[[bool], None] | None = None) -> None:
+        """Ask for something with ``request`` (``what`` it does, for the log):
+        ``answered(accepted)``, if given, gets the answer (False also when the service is
+        missing); a refusal or a missing service is a throttled warning."""
+        self._send(request, what, True, answered)
+
+    def end(self, request: Any, what: str) -> None:
+        """End something with ``request``: a refusal (nothing left to end) is info, a missing
+        service a throttled warning."""
+        self._send(request, what, False, None)
+
+    def _send(
+        self, request: Any, what: str, asking: bool, answered: Callable[[bool], None] | None
+    ) -> None:
         if not self._client.service_is_ready():
             self._node.warn(f"{self.srv_name} not available: cannot {what} the {self._label}")
             if answered is not None:
@@ -42,10 +51,10 @@ class AskingClient:
             message = "no answer" if result is None else result.message
             if answered is not None:
                 answered(accepted)
-                if not accepted:
-                    self._node.warn(f"{self._label} ({what}) refused: {message}")
-                    return
-            self._node.get_logger().info(f"{self._label} ({what}): {message}")
+            if asking and not accepted:
+                self._node.warn(f"{self._label} ({what}) refused: {message}")
+            else:
+                self._node.get_logger().info(f"{self._label} ({what}): {message}")
 
         self._client.call_async(request).add_done_callback(done)
 
@@ -59,7 +68,7 @@ class BranchReleaseClient(AskingClient):
 
     def request(self, arm: bool, answered: Callable[[bool], None] | None = None) -> None:
         """Arm (True; ``answered(accepted)``, if given, gets the answer) or end (False)."""
-        if not arm:
-            self.call(SetBool.Request(data=False), "end")
+        if arm:
+            self.ask(SetBool.Request(data=True), "arm", answered)
         else:
-            self.call(SetBool.Request(data=True), "arm", answered or (lambda _accepted: None))
+            self.end(SetBool.Request(data=False), "end")

@@ -54,6 +54,7 @@ import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+from crawler_control.roll_alignment import Phase
 from crawler_control.teleop_config import UNUSED, TeleopConfig
 from crawler_msgs_py.messages import BodyCommand
 
@@ -227,7 +228,7 @@ class JoyTeleop:
     def roll_state(self, phase: str) -> None:
         """roll_alignment's phase (``roll_alignment/state``): anything but ``aligning`` means
         an alignment is over, so teleop's snap no longer stands."""
-        if phase != "aligning" and self._s.snap.pending == 0:
+        if phase != Phase.ALIGNING.value and self._s.snap.pending == 0:
             self._s.snap.standing = False
 
     # -- steps ------------------------------------------------------------------------------

@@ -144,9 +144,9 @@ class TeleopNode(ControllerNode):
             arm = out.branch_release
             self._release.request(arm, self.core.release_answered if arm else None)
         if out.roll_snap is True:
-            self._snap.call(Trigger.Request(), "ask for", self.core.snap_answered)
+            self._snap.ask(Trigger.Request(), "ask for", self.core.snap_answered)
         elif out.roll_snap is False:
-            self._roll_cancel.call(Trigger.Request(), "cancel")
+            self._roll_cancel.end(Trigger.Request(), "cancel")
         if out.e_stop != self._shown_e_stop:
             self._shown_e_stop = out.e_stop
             if out.e_stop:
