@@ -8,6 +8,7 @@
       k_couple: 8.0               # 1/s, on the lead over the other modules
       k_side: 8.0                 # 1/s, left/right chains of one module
       k_load: 50.0                # rad/s per Nm, measured efforts toward the load shares
+      bend_min_sea_nm: 0.05       # bent chain: progress left free only while J2 and J3 clamp this much
       max_correction_radps: 4.0
       max_lag_rad: 0.5
     roll:
@@ -34,6 +35,12 @@
     online:
       period_s: 0.04
       rate_nm_per_s: 0.5
+    # chain bent (crawler_control/chain_bend.py: modules 1 and 3 off parallel, in a bend or a
+    # branch entry): no progress sync (the walls differ in length), re-anchored once straight;
+    # its online clamping's setpoints only rise, as sea_torque_controller's
+    bend:
+      threshold_deg: 15.0
+      straight_s: 0.5
     cmd_timeout_s: 0.25
     state_timeout_s: 0.1
     roll_override_timeout_s: 0.2

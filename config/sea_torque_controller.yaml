@@ -21,6 +21,11 @@
     online:
       period_s: 0.04              # 25 Hz
       rate_nm_per_s: 0.5
+    # chain bent (crawler_control/chain_bend.py: modules 1 and 3 off parallel, in a bend or a
+    # branch entry): the online setpoints only rise until it is straight again
+    bend:
+      threshold_deg: 15.0
+      straight_s: 0.5
     # slip-adaptive clamping (crawler_control/slip_clamping.py, online only): IMU body speed vs
     # encoder track speed; while they disagree the online setpoints are boosted (<= 0.9 x limit).
     slip:

@@ -173,3 +173,29 @@ def test_online_clamping_holds_and_climbs(scenario, kw):
 def test_a_design_case_no_sea_torque_holds_is_refused_before_starting():
     with pytest.raises(InfeasibleError, match=r"^infeasible: needs μ ≥"):
         plan_run(RunOptions("vertical_glossy", design_mu=0.1))
+
+
+def test_while_the_chain_is_bent_the_setpoints_only_rise():
+    """In a bend the straight-pipe statics do not hold (through bend_90 they fell to 0.06 Nm at
+    J3 while module 3 still carried the robot): the setpoints are not lowered until the chain
+    has been straight for bend.straight_s."""
+    sched = ClampingScheduler(PARAMS, CONFIG)
+    first = sched.update(_state(), _imu(), 0.0).effort
+    target = solve_sea(PARAMS, PipeCase(0.075, 0.55 / 1.2), (0.05, 0.05), 0.9).torque_nm[1:3]
+    assert np.all(target < first - 0.05)  # the relaxed springs need less
+
+    def relaxed(now, bend_deg):
+        state = _state(springs=(0.05, 0.05), stamp_s=now)
+        state.position[ALL_JOINTS.index("j2")] += math.radians(bend_deg)  # module 1 turned
+        return state
+
+    now = 0.0
+    for _ in range(100):
+        now += 0.01
+        sp = sched.update(relaxed(now, 10.0), _imu(), now).effort
+        assert sp == pytest.approx(first, abs=1e-12)
+    assert sched.bent
+    for _ in range(300):  # straight: down to the solution at the rate
+        now += 0.01
+        sp = sched.update(relaxed(now, 0.0), _imu(), now).effort
+    assert not sched.bent and sp == pytest.approx(target, abs=1e-9)

@@ -459,3 +459,33 @@ def test_from_params_takes_the_robot_and_refuses_bad_values():
         ModuleSyncConfig.from_params({"slip.recover_ratio": 0.1}, robot)
     with pytest.raises(ValueError, match=r"drive\.k_track: -1\.0 is below"):
         ModuleSyncConfig.from_params({"drive.k_track": -1.0}, robot)
+
+
+@pytest.mark.parametrize("sea_nm", [0.2, 0.0])
+def test_a_bent_chain_is_not_held_to_equal_progress_and_is_reanchored_when_straight(sea_nm):
+    """In a bend the walls differ in length: while the SEAs clamp, module_sync lets the
+    modules' progress differ (one common correction for all) and, once the chain is straight
+    again, holds them together from where they are instead of making up the bend's difference
+    (by slipping). With the SEAs released (0 Nm, a branch entry) the chain keeps its shape only
+    through the drives: the modules are held together."""
+    gains = SyncGains(k_track=4.0, k_couple=8.0, max_correction_radps=10.0, max_lag_rad=5.0)
+    sync, plant = ModuleSync(config(drive=gains)), Plant()
+    joints = [ALL_JOINTS.index(j) for j in ("j1", "j2", "j3", "j4")]
+    plant.pos[joints] = np.radians([-24.6, 54.6, 24.6, -24.6])  # module 1 30° into a curve
+    plant.effort[[ALL_JOINTS.index("j2"), ALL_JOINTS.index("j3")]] = sea_nm
+    plant.loss[DRIVE[2:4]] = 1.0  # module 2's wall is the shorter one
+    out = run(sync, plant, 2.0, BodyCommand(0.1, 0.0))
+    assert sync.status.bent and math.degrees(sync.status.chain_bend_rad) == pytest.approx(30.0)
+    bend_spread = np.ptp(module_progress(plant))
+    if sea_nm == 0.0:
+        assert bend_spread == pytest.approx(1.0 / (4.0 + 1.5 * 8.0), rel=0.05)
+        return
+    assert np.ptp(out.velocity[:6]) == pytest.approx(0.0, abs=1e-9)  # one correction for all
+    assert bend_spread == pytest.approx(2.0, rel=0.02)  # 1 rad/s for 2 s
+    plant.pos[joints] = np.radians([-24.6, 24.6, 24.6, -24.6])  # straight again
+    plant.loss[:] = 0.0
+    run(sync, plant, 0.52, BodyCommand(0.1, 0.0))  # bend.straight_s (0.5 s)
+    assert not sync.status.bent
+    out = run(sync, plant, 1.0, BodyCommand(0.1, 0.0))
+    assert out.velocity[:6] == pytest.approx([0.1 / R] * 6, abs=0.02)  # nothing to make up
+    assert np.ptp(module_progress(plant)) == pytest.approx(bend_spread, abs=0.01)

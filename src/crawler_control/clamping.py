@@ -14,18 +14,23 @@ Per joint-state sample (:meth:`ClampingScheduler.update`), re-solved every ``per
   force, bounded by ``torque_bound_nm``).
 
 The setpoints hold the measured SEA torques until the first feasible solution, take that at
-once and follow later solutions at ``rate_nm_per_s`` at most. An infeasible case keeps the last
-feasible solution and reports it in :attr:`ClampingStatus.message`. :meth:`ClampingScheduler.load`
-gives module_sync the same solution's incline and load shares.
+once and follow later solutions at ``rate_nm_per_s`` at most. While the chain is bent
+(`crawler_control.chain_bend`, ``bend.*``: a bend or a branch entry, where the straight-pipe
+statics do not hold) they only rise: measured through ``bend_90``, the solutions fell to
+0.06 Nm at J3 while module 3 still carried the robot up the bend's vertical end, and it
+slipped. An infeasible case keeps the last feasible solution and reports it in
+:attr:`ClampingStatus.message`. :meth:`ClampingScheduler.load` gives module_sync the same
+solution's incline and load shares.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
+from crawler_control.chain_bend import BEND_SPECS, BendConfig, BendDetector
 from crawler_control.floats import ordered_mean
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec, resolve_own
@@ -63,6 +68,7 @@ CLAMPING_SPECS = (
     ParamSpec(
         "online.rate_nm_per_s", 0.5, "online: slew of the setpoint changes, Nm/s", 0.001, 100.0
     ),
+    *BEND_SPECS,
 )
 
 
@@ -71,13 +77,15 @@ class ClampingConfig:
     """``design_mu``: the friction the clamping is sized for; ``margin`` (≥ 1): it is sized for
     design_mu / margin; ``min_normal_n`` (N): the grip condition; ``torque_bound_nm``: largest
     SEA setpoint (Nm); ``rate_nm_per_s``: setpoint slew (Nm/s); ``period_s``: re-solve period
-    (s). Raises ValueError for a value out of range."""
+    (s); ``bend``: when the chain counts as bent (the setpoints only rise then). Raises
+    ValueError for a value out of range."""
 
     design_mu: float
     margin: float
     torque_bound_nm: float
     rate_nm_per_s: float
     period_s: float
+    bend: BendConfig = field(default_factory=BendConfig)
     min_normal_n: float = MIN_NORMAL_N  # the statics' grip condition, not a node parameter
 
     @classmethod
@@ -91,6 +99,7 @@ class ClampingConfig:
             torque_bound_nm=SEA_HEADROOM * torque_limit_nm,
             rate_nm_per_s=v["online.rate_nm_per_s"],
             period_s=v["online.period_s"],
+            bend=BendConfig.from_params(v),
         )
 
     def __post_init__(self) -> None:
@@ -157,7 +166,13 @@ class ClampingScheduler:
         self._out_nm: tuple[float, ...] = ()
         self._last_s: float | None = None
         self._solved_s = -math.inf
+        self._bend = BendDetector(config.bend)
         self.status = ClampingStatus(None, None, False, "no solve yet")
+
+    @property
+    def bent(self) -> bool:
+        """Whether the chain was bent at the last update (the setpoints only rise)."""
+        return self._bend.bent
 
     @property
     def solved_s(self) -> float:
@@ -173,6 +188,7 @@ class ClampingScheduler:
     def reconfigure(self, config: ClampingConfig) -> None:
         """New configuration; re-solves at the next update."""
         self.config = config
+        self._bend.config = config.bend
         self._solved_s = -math.inf
 
     def solve(self, state: RobotState, imu: ImuState) -> ClampingStatus:
@@ -205,8 +221,8 @@ class ClampingScheduler:
     def update(self, state: RobotState, imu: ImuState, now_s: float) -> SeaSetpoint:
         """The setpoints at ``now_s`` (s), re-solving when ``period_s`` has passed: the first
         feasible solution at once (the SEA loop's own reference slew applies), later changes at
-        ``rate_nm_per_s``. Until the first feasible solve they hold the measured SEA torques
-        (the clamping is kept, never dropped)."""
+        ``rate_nm_per_s``, only up while the chain is bent. Until the first feasible solve they
+        hold the measured SEA torques (the clamping is kept, never dropped)."""
         if self._setpoint is None or self._last_s is None:
             bound = self.config.torque_bound_nm
             measured = tuple(min(max(t, 0.0), bound) for t in state.effort[_SEAS].tolist())
@@ -217,9 +233,10 @@ class ClampingScheduler:
             if self.solve(state, imu).feasible and first:
                 self._setpoint = self._target
         step = self.config.rate_nm_per_s * max(now_s - self._last_s, 0.0)
+        down = 0.0 if self._bend.update(state) else -step
         self._last_s = now_s
         setpoint = tuple(
-            sp + min(max(t - sp, -step), step)
+            sp + min(max(t - sp, down), step)
             for sp, t in zip(self._setpoint, self._target, strict=True)
         )
         self._setpoint = setpoint

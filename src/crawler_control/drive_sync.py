@@ -55,9 +55,18 @@ class CrossCoupledSync:
         return max(q) - min(q) if q else 0.0
 
     def update(
-        self, rate_ref: float, positions: Sequence[float], active: Sequence[bool], dt: float
+        self,
+        rate_ref: float,
+        positions: Sequence[float],
+        active: Sequence[bool],
+        dt: float,
+        together: bool = True,
     ) -> list[float]:
-        """Rate commands (rad/s) for ``positions`` (rad); inactive axes get ``rate_ref``."""
+        """Rate commands (rad/s) for ``positions`` (rad); inactive axes get ``rate_ref``.
+
+        ``together`` False: the axes are not held to each other — every active axis gets the
+        correction of the mean progress's reference error (a stalled set still does not wind
+        up), and their differences are accepted (re-anchored level at every call)."""
         g = self.gains
         act = [bool(a) for a in active]
         if not any(act):
@@ -76,6 +85,12 @@ class CrossCoupledSync:
         mean = total / n_act
         self._ref = min(max(self._ref + rate_ref * dt, mean - g.max_lag_rad), mean + g.max_lag_rad)
         cap = g.max_correction_radps
+        if not together:
+            for i, (x, a) in enumerate(zip(q, act, strict=True)):
+                if a:
+                    self._offset[i] += x - mean
+            common = rate_ref + min(max(g.k_track * (self._ref - mean), -cap), cap)
+            return [common if a else float(rate_ref) for a in act]
         rates = []
         for x, a in zip(q, act, strict=True):
             if not a:

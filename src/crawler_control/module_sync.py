@@ -6,7 +6,15 @@ loop (`crawler_control.drive_sync.CrossCoupledSync`) makes every module track a 
 reference — the integral of the commanded sprocket rate — and, with a second gain, the mean
 progress of the other modules: a module that falls behind slows the others down instead of
 being dragged through the links. Inside a module the left/right chains are held together the
-same way.
+same way. Not while the chain is bent (`crawler_control.chain_bend`: a bend or a branch entry):
+there the walls the modules run on differ in length, so their track progress must differ, and
+holding it equal made the module with the least grip slip the difference (61 mm through
+``bend_90``). The modules then share one correction, of their mean progress against the
+reference, the load balancing splits the load, and the progress differences are accepted
+(re-anchored at every sample) — as long as the SEAs clamp (J2 and J3 efforts both at least
+``bend_min_sea_nm``). Released (the branch release puts them at 0 Nm while module 1 turns into
+a side branch) nothing but the drives holds the chain's shape: left free there, modules 2 and 3
+overran module 1 and folded the chain at J2 (90°) in the entry of ``pipe_network``'s branch.
 
 Traction: `crawler_control.drive_sync.TractionMonitor` flags a module whose drive effort is far
 below the others' (no wall force to push against: lifted off at a junction, or on the singular
@@ -33,11 +41,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from crawler_control.chain_bend import BendDetector
 from crawler_control.drive_sync import CrossCoupledSync, TractionMonitor
 from crawler_control.floats import ordered_sum
 from crawler_control.module_sync_config import ModuleSyncConfig, roll_joint_per_body_rate
 from crawler_msgs_py.messages import BodyCommand, ModuleCommand, RobotState
-from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, MODULES, ROLL_JOINTS
+from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, MODULES, ROLL_JOINTS, SEA_JOINTS
 
 _N = len(MODULES)
 # per module m1..m3: index into ModuleCommand arrays, and into RobotState arrays
@@ -48,6 +57,7 @@ _STATE_SIDES = tuple(
     (ALL_JOINTS.index(f"{m}_drive_left"), ALL_JOINTS.index(f"{m}_drive_right")) for m in MODULES
 )
 _STATE_ROLL = [ALL_JOINTS.index(j) for j in ROLL_JOINTS]
+_STATE_SEA = [ALL_JOINTS.index(j) for j in SEA_JOINTS]
 _ROLL = [MODULE_ACTUATORS.index(j) for j in ROLL_JOINTS]  # into ModuleCommand arrays
 _ALL_ACTIVE = (True,) * _N
 
@@ -55,13 +65,16 @@ _ALL_ACTIVE = (True,) * _N
 @dataclass(frozen=True)
 class SyncStatus:
     """For diagnostics: why the output is the hold (None = running), which modules grip,
-    who owns the roll channel, and the drive/roll progress spreads (rad)."""
+    who owns the roll channel, the drive/roll progress spreads (rad), whether the chain is
+    bent (the drives' progress not held equal) and the angle between modules 1 and 3 (rad)."""
 
     safe_reason: str | None
     traction: tuple[bool, ...]
     roll_owner: str
     drive_spread_rad: float
     roll_spread_rad: float
+    bent: bool
+    chain_bend_rad: float
 
 
 class ModuleSync:
@@ -72,6 +85,7 @@ class ModuleSync:
         self._drive = CrossCoupledSync(_N, config.drive)
         self._roll = CrossCoupledSync(_N, config.roll)
         self._traction = TractionMonitor(config.slip)
+        self._bend = BendDetector(config.bend)
         self._side_offset = [0.0] * _N
         self._cmd = BodyCommand()
         self._cmd_time: float | None = None
@@ -100,6 +114,7 @@ class ModuleSync:
         self._drive.gains = config.drive
         self._roll.gains = config.roll
         self._traction.config = config.slip
+        self._bend.config = config.bend
 
     def set_load(self, load_n: float, share: tuple[float, float, float]) -> None:
         """New weight feed-forward (N) and load shares (e.g. from the online clamping). Raises
@@ -138,6 +153,8 @@ class ModuleSync:
             tuple(bool(a) for a in self._traction.active),
             self._roll_owner,
             *self._spreads,
+            self._bend.bent,
+            self._bend.bend_rad,
         )
 
     # -- steps ------------------------------------------------------------------------------
@@ -188,7 +205,9 @@ class ModuleSync:
                 self._side_offset[i] = side[i]
 
         rate = crawl / c.sprocket_radius_m
-        module_rate = self._drive.update(rate, module_pos, active, dt)
+        clamped = min(abs(eff[i]) for i in _STATE_SEA) >= c.bend_min_sea_nm
+        free = self._bend.update(state) and clamped
+        module_rate = self._drive.update(rate, module_pos, active, dt, together=not free)
         weights = [float(w) for w in c.load_share]
         gripping = ordered_sum([w for w, a in zip(weights, active, strict=True) if a])
         if gripping <= 0.0:

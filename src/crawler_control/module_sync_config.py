@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
+from crawler_control.chain_bend import BEND_SPECS, BendConfig
 from crawler_control.drive_sync import SlipConfig, SyncGains
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec, from_fields, resolve
@@ -71,6 +72,14 @@ MODULE_SYNC_SPECS: tuple[ParamSpec, ...] = (
     *_gain_specs("drive", "drive sync"),
     ParamSpec(
         "drive.k_side", 8.0, "gain holding a module's left/right chains together, 1/s", 0.0, 100.0
+    ),
+    ParamSpec(
+        "drive.bend_min_sea_nm",
+        0.05,
+        "in a bent chain the drives' progress is left free while J2 and J3 both clamp with at "
+        "least this (the branch release's 0 Nm: held together), Nm",
+        0.0,
+        1.0,
     ),
     ParamSpec(
         "drive.k_load",
@@ -178,7 +187,9 @@ class ModuleSyncConfig:
     ``load_n`` is the axial load the drives carry (weight component along the pipe toward
     module 3, N), split over the gripping modules by ``load_share`` and sent as effort
     feed-forward per motor. ``k_load`` (rad/s per Nm) steers the measured drive efforts of the
-    gripping modules to the same split (load balancing, see :class:`ModuleSync`).
+    gripping modules to the same split (load balancing, see :class:`ModuleSync`). ``bend``:
+    when the chain counts as bent: the drives' progress is not held equal then while both SEA
+    efforts are at least ``bend_min_sea_nm`` (Nm).
     """
 
     sprocket_radius_m: float
@@ -188,6 +199,7 @@ class ModuleSyncConfig:
     drive: SyncGains
     k_side: float
     k_load: float
+    bend_min_sea_nm: float
     roll: SyncGains
     slip: SlipConfig
     max_drive_speed_radps: float
@@ -197,14 +209,16 @@ class ModuleSyncConfig:
     cmd_timeout_s: float
     state_timeout_s: float
     roll_override_timeout_s: float
+    bend: BendConfig = field(default_factory=BendConfig)
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any] | None, robot: RobotParams) -> ModuleSyncConfig:
-        """From module_sync parameter values (:data:`MODULE_SYNC_SPECS` names; the others take
-        their defaults) and the robot: its geometry, the speed limits (the drive and roll
-        motors' no-load speeds) and the weight for the feed-forward ``load_n`` (N). Raises
-        ValueError for an unknown, bad or inconsistent value."""
-        v = resolve(MODULE_SYNC_SPECS, values)
+        """From module_sync parameter values (:data:`MODULE_SYNC_SPECS` and
+        `crawler_control.chain_bend.BEND_SPECS` names; the others take their defaults) and the
+        robot: its geometry, the speed limits (the drive and roll motors' no-load speeds) and
+        the weight for the feed-forward ``load_n`` (N). Raises ValueError for an unknown, bad or
+        inconsistent value."""
+        v = resolve((*MODULE_SYNC_SPECS, *BEND_SPECS), values)
         return cls(
             sprocket_radius_m=robot.sprocket_radius_m,
             module_diameter_m=robot.module_diameter_m,
@@ -213,6 +227,7 @@ class ModuleSyncConfig:
             drive=from_fields(SyncGains, v, "drive."),
             k_side=v["drive.k_side"],
             k_load=v["drive.k_load"],
+            bend_min_sea_nm=v["drive.bend_min_sea_nm"],
             roll=from_fields(SyncGains, v, "roll."),
             slip=from_fields(SlipConfig, v, "slip."),
             max_drive_speed_radps=robot.drive_no_load_speed_radps,
@@ -224,6 +239,7 @@ class ModuleSyncConfig:
             cmd_timeout_s=v["cmd_timeout_s"],
             state_timeout_s=v["state_timeout_s"],
             roll_override_timeout_s=v["roll_override_timeout_s"],
+            bend=BendConfig.from_params(v),
         )
 
     def __post_init__(self) -> None:

@@ -18,9 +18,11 @@ the same ``design_mu`` / ``margin``), after every re-solve; ``load.incline_deg``
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
+from crawler_control.chain_bend import BEND_SPECS
 from crawler_control.clamping import CLAMPING_SPECS, ClampingConfig, ClampingScheduler
 from crawler_control.controller_node import ControllerNode
 from crawler_control.module_sync import ModuleSync
@@ -45,7 +47,7 @@ LOAD_SOURCE = ParamSpec(
 )
 #: The node's parameter table: the core's, ``load.source`` and the online clamping's.
 NODE_SPECS = (*MODULE_SYNC_SPECS, LOAD_SOURCE, *CLAMPING_SPECS)
-_SYNC_NAMES = frozenset(spec.name for spec in MODULE_SYNC_SPECS)
+_SYNC_NAMES = frozenset(spec.name for spec in (*MODULE_SYNC_SPECS, *BEND_SPECS))
 
 
 class ModuleSyncNode(ControllerNode):
@@ -99,6 +101,8 @@ class ModuleSyncNode(ControllerNode):
             "roll_owner": st.roll_owner,
             "drive_spread_rad": f"{st.drive_spread_rad:.4f}",
             "roll_spread_rad": f"{st.roll_spread_rad:.4f}",
+            "chain": "bent" if st.bent else "straight",
+            "chain_bend_deg": f"{math.degrees(st.chain_bend_rad):.1f}",
             "malformed": self.malformed_count,
             "commands_sent": self.commands_sent,
         }

@@ -158,6 +158,7 @@ class SeaTorqueControllerNode(ControllerNode):
                 "slip_boost": f"{sl.boost:.2f}",
                 "slip_peak_boost": f"{sl.peak_boost:.2f}",
                 "slip_residual_mps": f"{sl.residual_mps:.3f}",
+                "chain": "bent: setpoints only rise" if self.clamping.bent else "straight",
             }
             level, text = (Level.OK, cl.message) if cl.feasible else (Level.WARN, cl.message)
             if sl.boosting:
