@@ -192,7 +192,7 @@ def test_while_the_chain_is_bent_the_setpoints_only_rise():
     now = 0.0
     for _ in range(100):
         now += 0.01
-        sp = sched.update(relaxed(now, 10.0), _imu(), now).effort
+        sp = sched.update(relaxed(now, 20.0), _imu(), now).effort
         assert sp == pytest.approx(first, abs=1e-12)
     assert sched.bent
     for _ in range(300):  # straight: down to the solution at the rate
