@@ -489,3 +489,21 @@ def test_a_bent_chain_is_not_held_to_equal_progress_and_is_reanchored_when_strai
     out = run(sync, plant, 1.0, BodyCommand(0.1, 0.0))
     assert out.velocity[:6] == pytest.approx([0.1 / R] * 6, abs=0.02)  # nothing to make up
     assert np.ptp(module_progress(plant)) == pytest.approx(bend_spread, abs=0.01)
+
+
+def test_a_tilted_module_runs_its_track_at_cos_of_the_axial_speed():
+    """After bend_90 the chain sits with modules 1 and 3 parallel and module 2 10.4° off the
+    axis (J1..J4 −24.7 / 35.1 / −10.3 / −0.1°): its track runs over the wall at cos 10.4° of the
+    chain's axial speed, and is commanded so (at equal track speeds it slipped 1.5 %)."""
+    sync, plant = ModuleSync(config()), Plant()
+    plant.pos[[ALL_JOINTS.index(j) for j in ("j1", "j2", "j3", "j4")]] = np.radians(
+        [-24.7, 35.1, -10.3, -0.1]
+    )
+    plant.loss[DRIVE[2:4]] = 0.0
+    out = run(sync, plant, 1.0, BodyCommand(0.1, 0.0))
+    rate = 0.1 / R
+    m1, m2, m3 = out.velocity[0:2], out.velocity[2:4], out.velocity[4:6]
+    assert m1 == pytest.approx([rate] * 2, abs=1e-3) and m3 == pytest.approx([rate] * 2, abs=1e-3)
+    assert m2 == pytest.approx([rate * math.cos(math.radians(10.36))] * 2, abs=2e-3)
+    # and the loop holds that split: no correction builds up against it
+    assert sync.status.drive_spread_rad == pytest.approx(0.0, abs=1e-6)

@@ -154,7 +154,8 @@ def test_rolling_about_the_pipe_axis_carries_base_link_round_it():
 def test_a_tilted_module_2_dead_reckons_along_the_pipe_not_its_own_axis():
     """The posture measured after bend_90: modules 1 and 3 parallel to the pipe (j1 + j2 =
     −(j3 + j4) = 10.4°), module 2 (base_link) tilted 10.4° against it. The line through
-    modules 1 and 3 gives the pipe: the pose climbs straight up the vertical pipe."""
+    modules 1 and 3 gives the pipe: the pose climbs straight up the vertical pipe. Module 2's
+    track runs over the wall at cos 10.4° of the chain's speed (`axial_cos`) and counts so."""
     joints = np.radians([-24.8, 35.2, -10.4, 0.0])
     direction = pipe_direction(ROBOT, sample(0.0, (0.0,) * 3, (0.0,) * 3, joints))
     tilt = math.atan2(direction[2], direction[0])
@@ -165,11 +166,14 @@ def test_a_tilted_module_2_dead_reckons_along_the_pipe_not_its_own_axis():
     )
     rot = UP * Rotation.from_rotvec([0.0, tilt, 0.0])  # base_link's x 10.4° off the pipe
     odo = new()
+    k2 = math.cos(tilt)
     for k in range(2001):
         t = k / HZ
-        est = odo.update(sample(t, (0.1 * t,) * 3, (0.1,) * 3, joints), imu(t, rot))
-    assert est.distance_m == pytest.approx(0.2)
-    assert est.position_m == pytest.approx([0.0, 0.0, 0.2], abs=1e-6)
+        tracks, speeds = (0.1 * t, 0.1 * t * k2, 0.1 * t), (0.1, 0.1 * k2, 0.1)
+        est = odo.update(sample(t, tracks, speeds, joints), imu(t, rot))
+    assert est.gripping == (True, True, True)
+    assert est.distance_m == pytest.approx(0.2, abs=1e-5)
+    assert est.position_m == pytest.approx([0.0, 0.0, 0.2], abs=1e-5)
 
 
 def test_repeated_samples_and_missing_imu():

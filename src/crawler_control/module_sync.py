@@ -16,6 +16,14 @@ reference, the load balancing splits the load, and the progress differences are 
 a side branch) nothing but the drives holds the chain's shape: left free there, modules 2 and 3
 overran module 1 and folded the chain at J2 (90°) in the entry of ``pipe_network``'s branch.
 
+Tilt: the loop holds the modules' *axial* progress together. A module tilted by α to the pipe
+axis (module 2 sat 10° off it after ``bend_90``: only one end on the wall) moves its track over
+the wall at cos α of the chain's axial speed, so its track travel counts 1 / cos α axially and its
+rate command is cos α of the axial one; at equal track speeds it slipped 1.5 % of the travel
+(18 mm over the 1 m after ``pipe_network``'s bend). The angles come from the J1..J4 encoders in
+a straight pipe (`crawler_control.odometry.axial_cos`: the axis through modules 1 and 3);
+in a bent chain there is no such axis and the progress is free anyway (above).
+
 Traction: `crawler_control.drive_sync.TractionMonitor` flags a module whose drive effort is far
 below the others' (no wall force to push against: lifted off at a junction, or on the singular
 line) or whose sprockets spin clearly faster than the others' (slipping). A flagged module
@@ -45,6 +53,7 @@ from crawler_control.chain_bend import BendDetector
 from crawler_control.drive_sync import CrossCoupledSync, TractionMonitor
 from crawler_control.floats import ordered_sum
 from crawler_control.module_sync_config import ModuleSyncConfig, roll_joint_per_body_rate
+from crawler_control.odometry import axial_cos
 from crawler_msgs_py.messages import BodyCommand, ModuleCommand, RobotState
 from crawler_msgs_py.names import ALL_JOINTS, MODULE_ACTUATORS, MODULES, ROLL_JOINTS, SEA_JOINTS
 
@@ -87,6 +96,8 @@ class ModuleSync:
         self._traction = TractionMonitor(config.slip)
         self._bend = BendDetector(config.bend)
         self._side_offset = [0.0] * _N
+        self._track = [0.0] * _N  # each module's last track progress, rad
+        self._axial = [0.0] * _N  # ... and its axial progress (track / cos α summed), rad
         self._cmd = BodyCommand()
         self._cmd_time: float | None = None
         self._override: float | None = None
@@ -189,6 +200,7 @@ class ModuleSync:
         dt = 0.0 if gap or self._last_stamp is None else state.stamp_s - self._last_stamp
         self._last_stamp = state.stamp_s
         if gap:
+            self._track, self._axial = list(module_pos), list(module_pos)
             self._drive.reset(module_pos)
             self._roll.reset(roll_pos)
             self._traction.reset()
@@ -206,8 +218,15 @@ class ModuleSync:
 
         rate = crawl / c.sprocket_radius_m
         clamped = min(abs(eff[i]) for i in _STATE_SEA) >= c.bend_min_sea_nm
-        free = self._bend.update(state) and clamped
-        module_rate = self._drive.update(rate, module_pos, active, dt, together=not free)
+        bent = self._bend.update(state)
+        cos = [1.0] * _N if bent else axial_cos(c, state)
+        for i in range(_N):
+            self._axial[i] += (module_pos[i] - self._track[i]) / cos[i]
+        self._track = module_pos
+        axial_rate = self._drive.update(
+            rate, self._axial, active, dt, together=not (bent and clamped)
+        )
+        module_rate = [w * k for w, k in zip(axial_rate, cos, strict=True)]
         weights = [float(w) for w in c.load_share]
         gripping = ordered_sum([w for w, a in zip(weights, active, strict=True) if a])
         if gripping <= 0.0:
@@ -239,7 +258,7 @@ class ModuleSync:
         for i, v in zip(_ROLL, roll_vel, strict=True):
             velocity[i] = min(max(v, -rmax), rmax)
 
-        self._spreads = (self._drive.spread(module_pos), self._roll.spread(roll_pos))
+        self._spreads = (self._drive.spread(self._axial), self._roll.spread(roll_pos))
         self._last_out = ModuleCommand(velocity=velocity, effort=effort_ff)
         return self._last_out
 

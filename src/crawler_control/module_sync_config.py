@@ -194,6 +194,8 @@ class ModuleSyncConfig:
 
     sprocket_radius_m: float
     module_diameter_m: float
+    module_length_m: float
+    link_length_m: float
     motors_per_module: int
     pipe_diameter_m: float
     drive: SyncGains
@@ -222,6 +224,8 @@ class ModuleSyncConfig:
         return cls(
             sprocket_radius_m=robot.sprocket_radius_m,
             module_diameter_m=robot.module_diameter_m,
+            module_length_m=robot.module_length_m,
+            link_length_m=robot.link_length_m,
             motors_per_module=robot.motors_per_module,
             pipe_diameter_m=v["pipe_diameter_m"],
             drive=from_fields(SyncGains, v, "drive."),

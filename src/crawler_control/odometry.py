@@ -16,6 +16,9 @@ Per joint-state sample (:meth:`PipeOdometry.update`, with the newest IMU sample)
   the line is a chord of a chain longer than the bend (measured: 35 mm of position error
   through ``bend_90`` instead of 8 mm). After ``bend_90`` module 2 sat 10° off the horizontal
   run's axis, its x climbing 0.18 m per metre; the line held the pose level.
+* **Tilt**: in a straight stretch a module tilted by α to the axis (module 2 sat 10° off it
+  after ``bend_90``) runs its track over the wall at cos α of the chain's axial speed, so its
+  track travel counts 1 / cos α (`axial_cos`; module_sync commands it the same way).
 * **Curvature**: a module's track runs on the wall, D/2 off the pipe axis along ``base_link``'s
   z (modules 1 and 3 at +z, module 2 at −z). While the body turns about its y axis (a bend in
   the zig-zag plane) the wall on the inside of the bend is shorter than the axis: the contact
@@ -59,7 +62,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -192,14 +195,21 @@ class OdometryEstimate:
 STRAIGHT_RAD = math.radians(5.0)
 
 
-def pipe_direction(robot: RobotParams, state: RobotState) -> np.ndarray:
-    """The pipe's direction in ``base_link`` (unit, + toward module 1) from the J1..J4 angles of
-    ``state`` (see the module doc)."""
-    half, link = 0.5 * robot.module_length_m, robot.link_length_m
-    j1, j2, j3, j4 = state.position[_JOINTS].tolist()
+class ChainLengths(Protocol):
+    """The chain's lengths, m: `RobotParams`, module_sync's config."""
+
+    module_length_m: float
+    link_length_m: float
+
+
+def _axis(chain: ChainLengths, j: Sequence[float]) -> tuple[float, float]:
+    """(trust, angle of the line through modules 1 and 3 to base_link's x, rad) at the J1..J4
+    angles ``j``; trust 1 with modules 1 and 3 parallel, down to 0 at `STRAIGHT_RAD` off."""
+    half, link = 0.5 * chain.module_length_m, chain.link_length_m
+    j1, j2, j3, j4 = j
     trust = 1.0 - abs((j1 + j2) + (j3 + j4)) / STRAIGHT_RAD
     if trust <= 0.0:
-        return np.array([1.0, 0.0, 0.0])
+        return 0.0, 0.0
     front = (
         half + link * math.cos(j2) + half * math.cos(j1 + j2),
         link * math.sin(j2) + half * math.sin(j1 + j2),
@@ -208,8 +218,26 @@ def pipe_direction(robot: RobotParams, state: RobotState) -> np.ndarray:
         -half - link * math.cos(j3) - half * math.cos(j3 + j4),
         link * math.sin(j3) + half * math.sin(j3 + j4),
     )
-    tilt = trust * math.atan2(front[1] - rear[1], front[0] - rear[0])
+    return trust, math.atan2(front[1] - rear[1], front[0] - rear[0])
+
+
+def pipe_direction(chain: ChainLengths, state: RobotState) -> np.ndarray:
+    """The pipe's direction in ``base_link`` (unit, + toward module 1) from the J1..J4 angles of
+    ``state`` (see the module doc)."""
+    trust, angle = _axis(chain, state.position[_JOINTS].tolist())
+    tilt = trust * angle
     return np.array([math.cos(tilt), 0.0, math.sin(tilt)])
+
+
+def axial_cos(chain: ChainLengths, state: RobotState) -> list[float]:
+    """Per module, cos of its angle to the pipe axis (the line through modules 1 and 3,
+    `pipe_direction`): a module's track runs over the wall at this fraction of the chain's
+    axial speed. Blended to 1 as modules 1 and 3 go out of parallel (`STRAIGHT_RAD`): in a bend
+    the line is no axis."""
+    j1, j2, j3, j4 = j = state.position[_JOINTS].tolist()
+    trust, axis = _axis(chain, j)
+    tilts = ((j1 + j2) - axis, -axis, -(j3 + j4) - axis)
+    return [1.0 - trust * (1.0 - math.cos(a)) for a in tilts]
 
 
 def _matrix(q: Sequence[float]) -> np.ndarray:
@@ -280,9 +308,11 @@ class PipeOdometry:
         diameter = pipe_diameter_m(self.robot, state)
         wall = [0.5 * diameter * side for side in _WALL_SIDE]
         direction = pipe_direction(self.robot, state)
+        cos = axial_cos(self.robot, state)
         omega_y = float(omega[1])
         speed = [
-            half_r * (vel[i] + vel[j]) - omega_y * z for (i, j), z in zip(_SIDES, wall, strict=True)
+            half_r * (vel[i] + vel[j]) / k - omega_y * z
+            for (i, j), z, k in zip(_SIDES, wall, cos, strict=True)
         ]
         median = sorted(speed)[1]
         gripping = [abs(v - median) <= c.speed_tolerance_mps for v in speed]
@@ -291,7 +321,10 @@ class PipeOdometry:
         step = 0.0
         if self._track_m is not None:
             turn = _turn_y(self._q, q) if q is not None and self._q is not None else 0.0
-            moved = [t - t0 - turn * z for t, t0, z in zip(track, self._track_m, wall, strict=True)]
+            moved = [
+                (t - t0) / k - turn * z
+                for t, t0, z, k in zip(track, self._track_m, wall, cos, strict=True)
+            ]
             step = _dot(w, moved) / w_sum
         if q is not None:
             rot = _matrix(q)
