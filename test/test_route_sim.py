@@ -22,6 +22,7 @@ def test_bend_90_route_climbs_stops_rolls_traverses_and_stops_at_the_end():
     assert not r["fell"] and r["lockstep_stalls"] == 0
     assert not [f for f in r["faults"] if f.startswith("ERROR")], r
     assert r["climbed_m"] == pytest.approx(route.length_m, abs=0.05)
-    # module_sync drives the three modules at one track speed: in the bend (inner and outer
-    # wall ±19 % apart) a track slips; docs/bringup.md "--route" gives the figures.
-    assert r["max_slip_m"] < 0.08, r
+    # in the bent chain the drives run their own walls (inner and outer ±19 % apart) and the
+    # clamping is not lowered: 4.2 mm here (54 mm with the tracks held equal); docs/control.md
+    # "Through a bend"
+    assert r["max_slip_m"] < 0.01, r
