@@ -65,8 +65,9 @@ class CrossCoupledSync:
         """Rate commands (rad/s) for ``positions`` (rad); inactive axes get ``rate_ref``.
 
         ``together`` False: the axes are not held to each other — every active axis gets the
-        correction of the mean progress's reference error (a stalled set still does not wind
-        up), and their differences are accepted (re-anchored level at every call)."""
+        correction of the mean progress's reference error (the reference still kept within
+        ``max_lag_rad`` of it), and their differences are accepted (re-anchored level at every
+        call)."""
         g = self.gains
         act = [bool(a) for a in active]
         if not any(act):
