@@ -12,11 +12,11 @@
 #  20.8 s   drive 0.5 m at 0.05 m/s (no turbo) from the stop, as the route follower traverses
 #           a junction, while module 1 turns in and the chain follows; then 0.25 m at 0.1 m/s
 #  33.3 s   stop, everything released: the deadman's release ends the branch release
-# Measured (docs/control.md "Through the pipe network", default rates): in the branch in 13 of
-# 16 runs on sim and 12 of 15 on can-emulated (released at base_link x ≈ 0.773 m, the junction
-# at 0.9 m; base_link ends ≈ 0.45 m along the branch, 44-75 mm of slip); the others wedged at the
-# crotch, holding: the release never fired (module 1's j1 + j2 peaked at 9.2-9.4°, short of the
-# 10° trigger), though the snap had rolled to -90.0 ± 0.2°.
+# Measured (docs/control.md "Through the pipe network" and "What does not work yet", default
+# rates): before the bend rule in the branch in 13 of 16 runs on sim and 12 of 15 on
+# can-emulated; since it (no slip in the bend: the stop is 7 mm further along) 3 of 4 on sim
+# and 0 of 5 on can-emulated, the misses folded at J2 and jammed at the crotch, holding. Where
+# the timed stop falls decides it within a few mm; the route follower stops by odometry.
 joy_script:
   rate_hz: 50
   steps:
