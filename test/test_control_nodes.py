@@ -1054,3 +1054,22 @@ def test_all_nodes_compose_in_one_executor(ros_context):
         h.close()
         for node in nodes[1:]:
             node.destroy_node()
+
+
+def test_a_callback_publishing_as_ctrl_c_takes_the_context_is_quiet(ros_context):
+    """rclpy's signal thread shuts the context down while a callback publishes: that publish's
+    RuntimeError is no fault (the executor would log it as FATAL). While the context is up the
+    same error propagates."""
+    node = ModuleSyncNode(context=ros_context)
+    pub = node.create_publisher(Float64, "until_shutdown_probe", 1)
+    guarded = node.until_shutdown(lambda msg: pub.publish(msg))
+    guarded(Float64(data=1.0))  # the context is up: published
+
+    def broken(_msg):
+        raise RuntimeError("a fault")
+
+    with pytest.raises(RuntimeError, match="a fault"):
+        node.until_shutdown(broken)(Float64())
+    rclpy.shutdown(context=ros_context)
+    guarded(Float64(data=2.0))  # "publisher's context is invalid": swallowed
+    node.destroy_node()

@@ -153,7 +153,24 @@ class ControllerNode(Node):
         """Subscribe each contract topic to its callback (type and QoS from `TOPICS`)."""
         for topic, callback in callbacks.items():
             spec = TOPICS[topic]
-            self.create_subscription(spec.msg_type, spec.name, callback, spec.qos)
+            self.create_subscription(
+                spec.msg_type, spec.name, self.until_shutdown(callback), spec.qos
+            )
+
+    def until_shutdown(self, callback: Callable[[Any], None]) -> Callable[[Any], None]:
+        """``callback``, quiet when Ctrl-C takes the context under it: rclpy's signal thread
+        shuts the context down while a callback publishes, and the publish raises a RuntimeError
+        that the executor would log as a FATAL callback error (seen on a launch's Ctrl-C). Any
+        error while the context is up propagates."""
+
+        def guarded(msg: Any) -> None:
+            try:
+                callback(msg)
+            except RuntimeError:
+                if self.context.ok():
+                    raise
+
+        return guarded
 
     def start_watchdog(
         self, period_s: float, publish: Callable[[Any], None], warning: str = ""
