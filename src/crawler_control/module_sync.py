@@ -74,8 +74,9 @@ _ALL_ACTIVE = (True,) * _N
 @dataclass(frozen=True)
 class SyncStatus:
     """For diagnostics: why the output is the hold (None = running), which modules grip,
-    who owns the roll channel, the drive/roll progress spreads (rad), whether the chain is
-    bent (the drives' progress not held equal) and the angle between modules 1 and 3 (rad)."""
+    who owns the roll channel, the drive (axial) / roll progress spreads (rad), whether the
+    chain is bent (the drives' progress free while the SEAs clamp) and the angle between
+    modules 1 and 3 (rad)."""
 
     safe_reason: str | None
     traction: tuple[bool, ...]
