@@ -66,6 +66,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from crawler_control.chain_bend import chain_bend_rad
 from crawler_control.clamping import pipe_diameter_m
 from crawler_model.config import RobotParams
 from crawler_model.params import ParamSpec, resolve
@@ -202,14 +203,17 @@ class ChainLengths(Protocol):
     link_length_m: float
 
 
-def _axis(chain: ChainLengths, j: Sequence[float]) -> tuple[float, float]:
-    """(trust, angle of the line through modules 1 and 3 to base_link's x, rad) at the J1..J4
-    angles ``j``; trust 1 with modules 1 and 3 parallel, down to 0 at `STRAIGHT_RAD` off."""
-    half, link = 0.5 * chain.module_length_m, chain.link_length_m
-    j1, j2, j3, j4 = j
-    trust = 1.0 - abs((j1 + j2) + (j3 + j4)) / STRAIGHT_RAD
+def chain_axis(chain: ChainLengths, state: RobotState) -> tuple[np.ndarray, list[float]]:
+    """From the J1..J4 angles of ``state`` (see the module doc): the pipe's direction in
+    ``base_link`` (unit, + toward module 1; the line through modules 1 and 3, blended back to
+    x as they go `STRAIGHT_RAD` out of parallel), and per module the cos of its angle to that
+    axis — a module's track runs over the wall at this fraction of the chain's axial speed
+    (blended to 1 the same way: in a bend the line is no axis)."""
+    trust = 1.0 - abs(chain_bend_rad(state)) / STRAIGHT_RAD
     if trust <= 0.0:
-        return 0.0, 0.0
+        return np.array([1.0, 0.0, 0.0]), [1.0, 1.0, 1.0]
+    half, link = 0.5 * chain.module_length_m, chain.link_length_m
+    j1, j2, j3, j4 = state.position[_JOINTS].tolist()
     front = (
         half + link * math.cos(j2) + half * math.cos(j1 + j2),
         link * math.sin(j2) + half * math.sin(j1 + j2),
@@ -218,26 +222,23 @@ def _axis(chain: ChainLengths, j: Sequence[float]) -> tuple[float, float]:
         -half - link * math.cos(j3) - half * math.cos(j3 + j4),
         link * math.sin(j3) + half * math.sin(j3 + j4),
     )
-    return trust, math.atan2(front[1] - rear[1], front[0] - rear[0])
+    axis = math.atan2(front[1] - rear[1], front[0] - rear[0])
+    tilt = trust * axis
+    tilts = ((j1 + j2) - axis, -axis, -(j3 + j4) - axis)
+    return (
+        np.array([math.cos(tilt), 0.0, math.sin(tilt)]),
+        [1.0 - trust * (1.0 - math.cos(a)) for a in tilts],
+    )
 
 
 def pipe_direction(chain: ChainLengths, state: RobotState) -> np.ndarray:
-    """The pipe's direction in ``base_link`` (unit, + toward module 1) from the J1..J4 angles of
-    ``state`` (see the module doc)."""
-    trust, angle = _axis(chain, state.position[_JOINTS].tolist())
-    tilt = trust * angle
-    return np.array([math.cos(tilt), 0.0, math.sin(tilt)])
+    """The pipe's direction in ``base_link`` (`chain_axis`)."""
+    return chain_axis(chain, state)[0]
 
 
 def axial_cos(chain: ChainLengths, state: RobotState) -> list[float]:
-    """Per module, cos of its angle to the pipe axis (the line through modules 1 and 3,
-    `pipe_direction`): a module's track runs over the wall at this fraction of the chain's
-    axial speed. Blended to 1 as modules 1 and 3 go out of parallel (`STRAIGHT_RAD`): in a bend
-    the line is no axis."""
-    j1, j2, j3, j4 = j = state.position[_JOINTS].tolist()
-    trust, axis = _axis(chain, j)
-    tilts = ((j1 + j2) - axis, -axis, -(j3 + j4) - axis)
-    return [1.0 - trust * (1.0 - math.cos(a)) for a in tilts]
+    """Per module, the cos of its angle to the pipe axis (`chain_axis`)."""
+    return chain_axis(chain, state)[1]
 
 
 def _matrix(q: Sequence[float]) -> np.ndarray:
@@ -307,8 +308,7 @@ class PipeOdometry:
         omega = imu.angular_velocity if imu is not None and fresh else np.zeros(3)
         diameter = pipe_diameter_m(self.robot, state)
         wall = [0.5 * diameter * side for side in _WALL_SIDE]
-        direction = pipe_direction(self.robot, state)
-        cos = axial_cos(self.robot, state)
+        direction, cos = chain_axis(self.robot, state)
         omega_y = float(omega[1])
         speed = [
             half_r * (vel[i] + vel[j]) / k - omega_y * z
