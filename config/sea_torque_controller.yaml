@@ -41,10 +41,13 @@
       relax_rate_per_s: 0.1
     # branch release (crawler_control/sea_release.py, online only; ~/branch_release, armed by
     # route_follower for a swept side branch): hold hold_nm, then 0 Nm from j1 + j2 >= trigger_deg
-    # (module 1 turning into the entry); refused and ended beyond max_incline_deg of incline.
+    # (module 1 turning into the entry) until j1 + j2, past end_after_deg, falls below end_deg
+    # (modules 1 and 2 in the branch); refused and ended beyond max_incline_deg of incline.
     release:
       hold_nm: [0.366, 0.275]
       trigger_deg: 10.0
+      end_deg: 10.0
+      end_after_deg: 30.0
       max_incline_deg: 20.0
     schedule:
       diameter_m: 0.075

@@ -31,9 +31,36 @@ def test_off_until_armed_then_holds_then_releases_when_module_1_turns_in():
     assert r.update(state(-20.0, 25.0), 1.0).effort.tolist() == pytest.approx(list(C.hold_nm))
     assert r.update(state(-15.0 + 0.1, 25.0), 1.0).effort.tolist() == [0.0, 0.0]
     assert r.phase == "released"
-    # stays released while module 1 turns on and back (the chain follows it in)
+    # stays released while module 1 turns on and back, short of release.end_after_deg
+    assert r.update(state(0.0, 29.0), 1.0).effort.tolist() == [0.0, 0.0]
     assert r.update(state(0.0, 0.0), 1.0).effort.tolist() == [0.0, 0.0]
     assert r.disarm("junction passed")[0] and r.update(state(0.0, 0.0), 1.0) is None
+
+
+@pytest.mark.parametrize(
+    ("end_deg", "yaws", "ended_at"),
+    [
+        # pipe_network_left: released at 10°, module 1 in at 49°, modules 1 and 2 aligned
+        (10.0, [10.1, 19.5, 48.7, 24.4, 16.9, 10.0, 9.9, 5.0], 6),
+        (10.0, [10.1, 19.5, 29.9, 5.0, 2.0], None),  # never reached end_after_deg
+        (10.0, [10.1, 8.0, 5.0, 35.0, 12.0], None),  # dips early: not yet past end_after_deg
+        (0.0, [10.1, 48.7, 5.0, 0.0], None),  # 0: only a disarm ends it
+    ],
+)
+def test_the_release_ends_once_modules_1_and_2_are_in_the_branch(end_deg, yaws, ended_at):
+    """Module 1's yaw rises past release.end_after_deg as it turns in and falls back below
+    release.end_deg once module 2 has followed it: the SEAs clamp again (the online clamping),
+    module 3 turns in clamped."""
+    r = BranchRelease(ReleaseConfig.from_params({"release.end_deg": end_deg}))
+    r.arm(0.0)
+    r.update(state(-25.0, 25.0), 0.0)
+    for k, yaw in enumerate(yaws):
+        out = r.update(state(0.0, yaw), 0.0)
+        if k == ended_at:
+            assert out is None and r.phase == "off" and r.ended == "modules 1 and 2 in the branch"
+            return
+        assert out.effort.tolist() == [0.0, 0.0] and r.phase == "released"
+    assert ended_at is None
 
 
 def test_the_trigger_is_a_rising_crossing_not_a_yaw_left_from_the_bend():
@@ -77,3 +104,5 @@ def test_config():
         ReleaseConfig.from_params({"release.hold_nm": [0.3]})
     with pytest.raises(ValueError):
         ReleaseConfig.from_params({"release.max_incline_deg": 60.0})
+    with pytest.raises(ValueError, match="end_after_deg"):
+        ReleaseConfig.from_params({"release.end_deg": 30.0})

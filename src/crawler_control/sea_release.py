@@ -12,7 +12,11 @@ armed (:meth:`BranchRelease.arm`, by the route follower for a chosen branch) and
   module 1 swings into the opening, and module 1 then does not turn in far enough);
 * ``released``: 0 Nm from the first sample with module 1's yaw relative to module 2, j1 + j2
   from the joint encoders, ≥ ``release.trigger_deg`` after one below it (a rising crossing:
-  after a bend the chain may sit at that yaw before the roll into the branch's plane).
+  after a bend the chain may sit at that yaw before the roll into the branch's plane), until
+  that yaw, having reached ``release.end_after_deg``, falls back below ``release.end_deg``:
+  modules 1 and 2 are both in the branch, and the SEAs clamp again (the online clamping) while
+  module 3 turns in. Slack there, module 3 pushed against the chain held by the drives and
+  slipped 40 mm (docs/control.md "Through a bend").
 
 Never in a climbing pipe: arming is refused, and an armed release ends, when the IMU incline
 exceeds ``release.max_incline_deg`` (with the clamping gone a robot in a vertical pipe falls).
@@ -49,6 +53,23 @@ RELEASE_SPECS = (
         60.0,
     ),
     ParamSpec(
+        "release.end_deg",
+        10.0,
+        "branch release: ended (the online clamping again) when j1 + j2 falls back below this "
+        "after reaching release.end_after_deg (modules 1 and 2 in the branch); 0 = only a "
+        "disarm ends it, deg",
+        0.0,
+        60.0,
+    ),
+    ParamSpec(
+        "release.end_after_deg",
+        30.0,
+        "branch release: j1 + j2 reached this since the release before release.end_deg ends it, "
+        "deg",
+        0.0,
+        90.0,
+    ),
+    ParamSpec(
         "release.max_incline_deg",
         20.0,
         "branch release: refused, and ended, with the IMU incline beyond ± this, deg",
@@ -74,6 +95,8 @@ class ReleaseConfig:
 
     hold_nm: tuple[float, float]
     trigger_deg: float
+    end_deg: float
+    end_after_deg: float
     max_incline_deg: float
 
     @classmethod
@@ -87,6 +110,10 @@ class ReleaseConfig:
     def __post_init__(self) -> None:
         if len(self.hold_nm) != 2:
             raise ValueError(f"hold_nm must be a J2, J3 pair, got {list(self.hold_nm)}")
+        if self.end_deg > 0.0 and self.end_after_deg <= self.end_deg:
+            raise ValueError(
+                f"end_after_deg ({self.end_after_deg}) must exceed end_deg ({self.end_deg})"
+            )
 
 
 class BranchRelease:
@@ -97,6 +124,7 @@ class BranchRelease:
         self.config = config
         self.phase = "off"
         self._below = False  # j1 + j2 was below the trigger since arming
+        self._peak_deg = 0.0  # the largest j1 + j2 since the release
         #: why the last release ended ("" while armed or never armed)
         self.ended = ""
 
@@ -127,17 +155,23 @@ class BranchRelease:
 
     def update(self, state: RobotState, incline_deg: float | None) -> SeaSetpoint | None:
         """The setpoint for this joint-state sample, or None (off; also when the incline leaves
-        the limit, which disarms)."""
+        the limit or modules 1 and 2 are in the branch, which disarms)."""
         if not self.armed:
             return None
         if incline_deg is None or abs(incline_deg) > self.config.max_incline_deg:
             self.disarm(f"incline {incline_deg}° beyond ±{self.config.max_incline_deg}°")
             return None
         yaw = math.degrees(float(state.position[_J1]) + float(state.position[_J2]))
+        c = self.config
         if self.phase == "holding":
-            if yaw < self.config.trigger_deg:
+            if yaw < c.trigger_deg:
                 self._below = True
             elif self._below:
-                self.phase = "released"
+                self.phase, self._peak_deg = "released", yaw
+        else:
+            self._peak_deg = max(self._peak_deg, yaw)
+            if c.end_deg > 0.0 and self._peak_deg >= c.end_after_deg and yaw < c.end_deg:
+                self.disarm("modules 1 and 2 in the branch")
+                return None
         effort = (0.0, 0.0) if self.phase == "released" else self.config.hold_nm
         return SeaSetpoint(effort=effort)

@@ -19,7 +19,8 @@ spring travel, joint torque limit) come from ``config/robot.yaml``.
 ``~/branch_release`` (std_srvs/SetBool; online only): true arms
 :class:`crawler_control.sea_release.BranchRelease` for a swept side branch (the route follower
 calls it when its route takes one): the SEAs hold ``release.hold_nm``, then 0 Nm once module 1
-turns into the entry (j1 + j2 ≥ ``release.trigger_deg``); refused, and ended, beyond
+turns into the entry (j1 + j2 ≥ ``release.trigger_deg``) until modules 1 and 2 are in the branch
+(j1 + j2, past ``release.end_after_deg``, below ``release.end_deg``); refused, and ended, beyond
 ``release.max_incline_deg`` of IMU incline. False, an e-stop, a fault or a clock reset end it
 (back to the online clamping).
 """
