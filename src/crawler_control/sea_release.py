@@ -64,8 +64,8 @@ RELEASE_SPECS = (
     ParamSpec(
         "release.end_after_deg",
         30.0,
-        "branch release: j1 + j2 reached this since the release before release.end_deg ends it, "
-        "deg",
+        "branch release: release.end_deg ends it only once j1 + j2 has reached this since the "
+        "release, deg",
         0.0,
         90.0,
     ),
@@ -158,11 +158,11 @@ class BranchRelease:
         the limit or modules 1 and 2 are in the branch, which disarms)."""
         if not self.armed:
             return None
-        if incline_deg is None or abs(incline_deg) > self.config.max_incline_deg:
-            self.disarm(f"incline {incline_deg}° beyond ±{self.config.max_incline_deg}°")
+        c = self.config
+        if incline_deg is None or abs(incline_deg) > c.max_incline_deg:
+            self.disarm(f"incline {incline_deg}° beyond ±{c.max_incline_deg}°")
             return None
         yaw = math.degrees(float(state.position[_J1]) + float(state.position[_J2]))
-        c = self.config
         if self.phase == "holding":
             if yaw < c.trigger_deg:
                 self._below = True
@@ -173,5 +173,5 @@ class BranchRelease:
             if c.end_deg > 0.0 and self._peak_deg >= c.end_after_deg and yaw < c.end_deg:
                 self.disarm("modules 1 and 2 in the branch")
                 return None
-        effort = (0.0, 0.0) if self.phase == "released" else self.config.hold_nm
+        effort = (0.0, 0.0) if self.phase == "released" else c.hold_nm
         return SeaSetpoint(effort=effort)
